@@ -1,0 +1,34 @@
+//! The `haltere` command: turns a flapping-wing vehicle description into trimmed,
+//! linearized, simulated and identified flight-dynamics models.
+
+mod cmd;
+#[allow(dead_code)] // used as soon as the first file-writing subcommand lands
+mod output;
+
+use clap::{Parser, Subcommand};
+
+/// Control-oriented flight dynamics models of flapping-wing insects and micro air vehicles.
+#[derive(Parser)]
+#[command(name = "haltere", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// One subcommand per step of the data flow; each lives in its own module under `cmd/`,
+/// exposing `Args` (clap) and `run(&Args) -> anyhow::Result<()>`.
+#[derive(Subcommand)]
+enum Command {}
+
+#[allow(unreachable_code, unused_variables, clippy::match_single_binding)]
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result: anyhow::Result<()> = match cli.command {};
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

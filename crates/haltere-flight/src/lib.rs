@@ -1,0 +1,1 @@
+//! Flapping-flight physics (filled by the flight core).

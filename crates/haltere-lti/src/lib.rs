@@ -1,0 +1,9 @@
+//! Linear time-invariant models and the analyses a flight-dynamics engineer runs on them.
+//!
+//! This crate knows nothing of insects: a model of a helicopter, a UAV or a fly is the same
+//! [`StateSpace`] with named, unit-bearing states and inputs. Frequencies are in rad/s unless a
+//! name ends in `_hz`; responses are indexed (output, input, frequency).
+
+pub mod model;
+
+pub use model::{ModelError, StateSpace};
