@@ -2,7 +2,6 @@
 //! linearized, simulated and identified flight-dynamics models.
 
 mod cmd;
-#[allow(dead_code)] // used as soon as the first file-writing subcommand lands
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -18,12 +17,19 @@ struct Cli {
 /// One subcommand per step of the data flow; each lives in its own module under `cmd/`,
 /// exposing `Args` (clap) and `run(&Args) -> anyhow::Result<()>`.
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Hover or level-flight trim of a vehicle: inputs, attitude and residuals.
+    Trim(cmd::trim::Args),
+    /// Stroke-averaged linear model (A, B) about trim, written as a model file.
+    Linearize(cmd::linearize::Args),
+}
 
-#[allow(unreachable_code, unused_variables, clippy::match_single_binding)]
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match cli.command {
+        Command::Trim(args) => cmd::trim::run(&args),
+        Command::Linearize(args) => cmd::linearize::run(&args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -1,0 +1,55 @@
+//! Options shared by the commands that evaluate the flight model.
+
+use anyhow::{Context, Result};
+use haltere_flight::Vehicle;
+use haltere_flight::aero::AeroOptions;
+use haltere_flight::average::{AverageSettings, DEFAULT_BLADE_ELEMENTS, DEFAULT_TIME_STEPS};
+use haltere_flight::trim::{Trim, TrimRequest};
+
+/// The vehicle, flight condition and model discretisation.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FlightArgs {
+    /// Embedded vehicle name (drosophila-male, drosophila-female, calliphora) or a TOML path.
+    #[arg(long)]
+    pub vehicle: String,
+    /// Level-flight speed in m/s (0 = hover).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub speed: f64,
+    /// Classic quasi-steady model: leave body motion out of the blade-element flow.
+    #[arg(long)]
+    pub no_perturbation_velocities: bool,
+    /// Include spanwise flow in the dynamic pressure.
+    #[arg(long)]
+    pub spanwise_flow: bool,
+    /// Blade elements per wing.
+    #[arg(long, default_value_t = DEFAULT_BLADE_ELEMENTS)]
+    pub blade_elements: usize,
+    /// Time samples per stroke for the stroke average.
+    #[arg(long, default_value_t = DEFAULT_TIME_STEPS)]
+    pub time_steps: usize,
+}
+
+impl FlightArgs {
+    /// Loads the vehicle.
+    pub fn vehicle(&self) -> Result<Vehicle> {
+        Vehicle::load(&self.vehicle).context("loading the vehicle")
+    }
+
+    /// The averaging settings.
+    pub fn settings(&self) -> AverageSettings {
+        AverageSettings {
+            blade_elements: self.blade_elements,
+            time_steps: self.time_steps,
+            aero: AeroOptions {
+                perturbation_velocities: !self.no_perturbation_velocities,
+                spanwise_flow: self.spanwise_flow,
+            },
+        }
+    }
+
+    /// Trims the vehicle at the requested speed with the file's trim choices.
+    pub fn trim(&self, avg: &haltere_flight::average::Averager<'_>) -> Result<Trim> {
+        let req = TrimRequest::for_vehicle(avg.vehicle(), self.speed);
+        haltere_flight::trim::trim(avg, &req).context("trimming")
+    }
+}

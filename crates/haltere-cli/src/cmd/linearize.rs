@@ -1,0 +1,106 @@
+//! `haltere linearize`: the stroke-averaged linear model about trim.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use haltere_flight::average::Averager;
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_lti::model::mat_to_rows;
+
+use super::flight_args::FlightArgs;
+use crate::output::write_new_file;
+
+/// The state sets on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum SetArg {
+    /// (u, w, q, theta) with the collective inputs.
+    Longitudinal,
+    /// (v, p, phi, r) with the differential inputs.
+    Lateral,
+    /// All eight states with all ten inputs.
+    Full,
+}
+
+/// Arguments of `haltere linearize`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    flight: FlightArgs,
+    /// Which state set.
+    #[arg(long, value_enum, default_value_t = SetArg::Longitudinal)]
+    set: SetArg,
+    /// Write the model file here.
+    #[arg(short = 'o', long)]
+    output: Option<PathBuf>,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    force: bool,
+    /// Print the model file (JSON) instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn print_matrix(name: &str, rows: &[Vec<f64>], row_names: &[String], col_names: &[String]) {
+    println!("{name}:");
+    print!("{:>8}", "");
+    for c in col_names {
+        print!(" {c:>12}");
+    }
+    println!();
+    for (r, row) in row_names.iter().zip(rows) {
+        print!("{r:>8}");
+        for x in row {
+            print!(" {x:>12.5}");
+        }
+        println!();
+    }
+}
+
+/// Runs `haltere linearize`.
+pub fn run(args: &Args) -> Result<()> {
+    let vehicle = args.flight.vehicle()?;
+    let avg = Averager::new(&vehicle, args.flight.settings())?;
+    let trim = args.flight.trim(&avg)?;
+    let set = match args.set {
+        SetArg::Longitudinal => StateSet::Longitudinal,
+        SetArg::Lateral => StateSet::Lateral,
+        SetArg::Full => StateSet::Full,
+    };
+    let (model, jac) = linearize(&avg, &trim, set)?;
+    let text = model.to_json_string();
+    if let Some(path) = &args.output {
+        write_new_file(path, &text, args.force)?;
+    }
+    if args.json {
+        println!("{text}");
+        return Ok(());
+    }
+    println!(
+        "{} — {} model about {} trim",
+        vehicle.name(),
+        set.name(),
+        if trim.speed_m_s == 0.0 {
+            "hover".to_string()
+        } else {
+            format!("{} m/s", trim.speed_m_s)
+        }
+    );
+    for (name, value, unit) in trim.rows() {
+        if unit == "rad" {
+            print!("{name} = {:.4} deg  ", value.to_degrees());
+        } else {
+            print!("{name} = {value:.3} {unit}  ");
+        }
+    }
+    println!();
+    print_matrix("A", &mat_to_rows(&model.a), &model.states, &model.states);
+    print_matrix("B", &mat_to_rows(&model.b), &model.states, &model.inputs);
+    println!(
+        "step check (central differences at h and h/2): largest relative difference {:.2e}",
+        jac.step_check
+    );
+    if let Some(path) = &args.output {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

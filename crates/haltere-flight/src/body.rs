@@ -1,0 +1,126 @@
+//! Six-degree-of-freedom rigid-body equations in the stability frame S (Faruque 2011, eq 3.8;
+//! Nelson 1989): `m (v_dot + w x v) = F + m g_S`, `I w_dot + w x (I w) = M`, with 3-2-1 Euler
+//! angles for attitude. Body mass and inertia only: wing mass is neglected (MODEL sec 4).
+
+use nalgebra::Vector3;
+
+use crate::aero::Load;
+use crate::vehicle::Vehicle;
+
+/// The rigid-body state: velocities and rates in S, Euler angles, and position in an
+/// Earth-fixed north-east-down frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyState {
+    /// `(u, v, w)`, m/s.
+    pub velocity_m_s: Vector3<f64>,
+    /// `(p, q, r)`, rad/s.
+    pub rates_rad_s: Vector3<f64>,
+    /// `(phi, theta, psi)` roll, pitch, yaw, rad.
+    pub euler_rad: Vector3<f64>,
+    /// Position `(north, east, down)`, m.
+    pub position_m: Vector3<f64>,
+}
+
+/// The time derivative of a [`BodyState`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyRates {
+    /// `(u_dot, v_dot, w_dot)`, m/s^2.
+    pub accel_m_s2: Vector3<f64>,
+    /// `(p_dot, q_dot, r_dot)`, rad/s^2.
+    pub ang_accel_rad_s2: Vector3<f64>,
+    /// `(phi_dot, theta_dot, psi_dot)`, rad/s.
+    pub euler_rates_rad_s: Vector3<f64>,
+    /// Velocity over the Earth `(north, east, down)`, m/s.
+    pub velocity_earth_m_s: Vector3<f64>,
+}
+
+/// Gravity in S for roll `phi` and pitch `theta`: `g (-sin theta, sin phi cos theta,
+/// cos phi cos theta)`.
+pub fn gravity_body(g: f64, phi: f64, theta: f64) -> Vector3<f64> {
+    let (sp, cp) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    Vector3::new(-g * st, g * sp * ct, g * cp * ct)
+}
+
+/// Rotation taking body (S) components to Earth (north-east-down) components, 3-2-1 Euler.
+pub fn body_to_earth(euler: &Vector3<f64>) -> nalgebra::Matrix3<f64> {
+    let (sp, cp) = euler.x.sin_cos();
+    let (st, ct) = euler.y.sin_cos();
+    let (ss, cs) = euler.z.sin_cos();
+    nalgebra::Matrix3::new(
+        ct * cs,
+        sp * st * cs - cp * ss,
+        cp * st * cs + sp * ss,
+        ct * ss,
+        sp * st * ss + cp * cs,
+        cp * st * ss - sp * cs,
+        -st,
+        sp * ct,
+        cp * ct,
+    )
+}
+
+/// The right-hand side of the rigid-body equations under an aerodynamic load.
+///
+/// The Euler-angle kinematics are singular at `theta = +-90 deg`; callers that integrate far
+/// from level attitude must check `theta` (the simulator stops before the singularity).
+pub fn rigid_body_rhs(vehicle: &Vehicle, state: &BodyState, aero: &Load) -> BodyRates {
+    let m = vehicle.mass_kg();
+    let v = state.velocity_m_s;
+    let w = state.rates_rad_s;
+    let (phi, theta) = (state.euler_rad.x, state.euler_rad.y);
+    let accel = aero.force_n / m + gravity_body(vehicle.gravity(), phi, theta) - w.cross(&v);
+    let iw = vehicle.inertia_s * w;
+    let ang_accel = vehicle.inertia_s_inv * (aero.moment_n_m - w.cross(&iw));
+    let (sp, cp) = phi.sin_cos();
+    let (tt, ct) = (theta.tan(), theta.cos());
+    let euler_rates = Vector3::new(
+        w.x + (w.y * sp + w.z * cp) * tt,
+        w.y * cp - w.z * sp,
+        (w.y * sp + w.z * cp) / ct,
+    );
+    BodyRates {
+        accel_m_s2: accel,
+        ang_accel_rad_s2: ang_accel,
+        euler_rates_rad_s: euler_rates,
+        velocity_earth_m_s: body_to_earth(&state.euler_rad) * v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_free_body_conserves_energy_and_momentum_direction() {
+        // Torque-free rotation: d/dt (w . I w) = 2 w . (-(w x I w)) = 0 and the inertial
+        // angular momentum is constant; check both rates vanish in the RHS.
+        let v = Vehicle::load("calliphora").unwrap();
+        let s = BodyState {
+            rates_rad_s: Vector3::new(3.0, -2.0, 5.0),
+            ..Default::default()
+        };
+        let d = rigid_body_rhs(&v, &s, &Load::default());
+        let w = s.rates_rad_s;
+        let iw = v.inertia_s * w;
+        let de = 2.0 * w.dot(&(v.inertia_s * d.ang_accel_rad_s2));
+        assert!(de.abs() < 1e-12 * (w.norm() * iw.norm() * w.norm()));
+        // dH/dt in body axes = I w_dot = -w x H  (so H is fixed in inertial space).
+        let dh = v.inertia_s * d.ang_accel_rad_s2 + w.cross(&iw);
+        assert!(dh.norm() < 1e-12 * iw.norm() * w.norm());
+    }
+
+    #[test]
+    fn free_fall_accelerates_at_g_along_earth_down() {
+        let v = Vehicle::load("drosophila-male").unwrap();
+        let s = BodyState {
+            euler_rad: Vector3::new(0.3, -0.4, 1.0),
+            ..Default::default()
+        };
+        let d = rigid_body_rhs(&v, &s, &Load::default());
+        let a_earth = body_to_earth(&s.euler_rad) * d.accel_m_s2;
+        assert!((a_earth - Vector3::new(0.0, 0.0, v.gravity())).norm() < 1e-14);
+        let r = body_to_earth(&s.euler_rad);
+        assert!((r.transpose() * r - nalgebra::Matrix3::identity()).norm() < 1e-14);
+    }
+}
