@@ -1,4 +1,26 @@
-//! Writing result files safely: never a partial file, never a silent overwrite.
+//! Writing results safely: never a partial file, never a silent overwrite, no panic on a
+//! closed pipe.
+
+/// Appends a formatted line to a `String` buffer.
+macro_rules! outln {
+    ($o:expr) => {
+        $o.push('\n')
+    };
+    ($o:expr, $($t:tt)*) => {{
+        use std::fmt::Write as _;
+        writeln!($o, $($t)*).expect("writing to a String cannot fail");
+    }};
+}
+
+/// Appends formatted text to a `String` buffer.
+macro_rules! out {
+    ($o:expr, $($t:tt)*) => {{
+        use std::fmt::Write as _;
+        write!($o, $($t)*).expect("writing to a String cannot fail");
+    }};
+}
+
+pub(crate) use {out, outln};
 
 use std::path::Path;
 
@@ -24,4 +46,15 @@ pub fn write_new_file(path: &Path, contents: &str, force: bool) -> Result<()> {
     std::fs::write(&tmp, contents).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("moving into {}", path.display()))?;
     Ok(())
+}
+
+/// Prints text to standard output; a closed pipe (`haltere ... | head`) ends the output
+/// quietly instead of aborting the program.
+pub fn print(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("writing to standard output"),
+    }
 }

@@ -768,81 +768,118 @@ mod tests {
         assert!((v.inertia_s[(0, 2)] - ixz).abs() < 1e-12 * tr);
     }
 
-    fn reject(edit: &str, from: &str, key: &str, allowed_fragment: &str) {
-        let text = male_text().replacen(from, edit, 1);
-        assert_ne!(text, male_text(), "edit {from:?} did not apply");
-        let e = Vehicle::from_toml_str(&text, "vehicles/test.toml")
+    /// The male file with one key set to a new value (dotted path into the TOML tables).
+    fn with_value(path: &str, value: toml::Value) -> String {
+        let mut doc: toml::Table = toml::from_str(male_text()).unwrap();
+        let mut keys: Vec<&str> = path.split('.').collect();
+        let last = keys.pop().unwrap();
+        let mut t = &mut doc;
+        for k in keys {
+            t = t.get_mut(k).and_then(toml::Value::as_table_mut).unwrap();
+        }
+        t.insert(last.to_string(), value);
+        toml::to_string(&doc).unwrap()
+    }
+
+    fn rejected(text: &str) -> String {
+        Vehicle::from_toml_str(text, "vehicles/test.toml")
             .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("vehicles/test.toml: "), "{e}");
-        assert!(e.contains(key), "{e} should name {key}");
-        assert!(
-            e.contains(allowed_fragment),
-            "{e} should say {allowed_fragment}"
-        );
+            .to_string()
     }
 
     #[test]
     fn every_rejection_names_file_key_value_and_range() {
-        let male: VehicleFile = toml::from_str(male_text()).unwrap();
-        let mass = format!("mass_kg = {:e}", male.body.mass_kg);
-        assert!(male_text().contains(&mass), "vehicle file writes {mass}");
-        reject(
-            "mass_kg = -1e-6",
-            &mass,
-            "body.mass_kg = -0.000001",
-            "(0, inf)",
+        use toml::Value::{Float, Table};
+        // (key, bad value, text the value must print as, fragment of the allowed range)
+        let nan = f64::NAN;
+        let cases: &[(&str, f64, &str, &str)] = &[
+            ("body.mass_kg", -1e-6, "-0.000001", "(0, inf)"),
+            ("body.mass_kg", 0.0, "0", "(0, inf)"),
+            ("body.inertia_xx_kg_m2", 0.0, "0", "(0, inf)"),
+            (
+                "body.inertia_yy_kg_m2",
+                -1e-13,
+                "-0.0000000000001",
+                "(0, inf)",
+            ),
+            ("body.inertia_zz_kg_m2", nan, "NaN", "(0, inf)"),
+            (
+                "body.inertia_xz_kg_m2",
+                1e-12,
+                "0.000000000001",
+                "positive definite",
+            ),
+            ("body.hovering_angle_deg", 200.0, "200", "[-180, 180]"),
+            ("hinge.dx_m", 1.0, "1", "within 10 wing lengths"),
+            ("hinge.dz_m", -1.0, "-1", "within 10 wing lengths"),
+            ("hinge.lateral_m", -1e-4, "-0.0001", "[0, 0.0212]"),
+            ("wing.length_m", 0.0, "0", "(0, inf)"),
+            ("wing.area_m2", -1.0, "-1", "(0, inf)"),
+            ("wing.r1_hat", 1.5, "1.5", "(0, 1)"),
+            ("wing.r2_hat", 1.2, "1.2", "(0, 1)"),
+            ("wing.r2_hat", 0.4, "0.4", "between r1_hat"),
+            ("environment.air_density_kg_m3", -1.2, "-1.2", "(0, inf)"),
+            ("environment.gravity_m_s2", 0.0, "0", "(0, inf)"),
+            ("kinematics.frequency_hz", 0.0, "0", "(0, inf)"),
+            ("kinematics.stroke_amplitude_deg", 95.0, "95", "(0, 90]"),
+            ("kinematics.stroke_amplitude_deg", 0.0, "0", "(0, 90]"),
+            ("kinematics.stroke_plane_deg", 100.0, "100", "[-90, 90]"),
+            ("kinematics.stroke_offset_deg", -100.0, "-100", "[-90, 90]"),
+            ("kinematics.pitch_asymmetry_deg", 50.0, "50", "[-45, 45]"),
+            ("kinematics.pitch.amplitude_deg", 100.0, "100", "[0, 90]"),
+            ("kinematics.pitch.phase_deg", 400.0, "400", "[-360, 360]"),
+            ("haltere.pitch_rate_to_stroke_offset", 2.0, "2", "[-1, 1]"),
+            ("haltere.pitch_rate_to_stroke_plane", -2.0, "-2", "[-1, 1]"),
+            (
+                "haltere.roll_rate_to_differential_amplitude",
+                3.0,
+                "3",
+                "[-1, 1]",
+            ),
+            (
+                "haltere.yaw_rate_to_differential_stroke_plane",
+                nan,
+                "NaN",
+                "[-1, 1]",
+            ),
+            ("haltere.band_low_hz", -1.0, "-1", "[0, inf]"),
+            ("haltere.band_high_hz", 0.05, "0.05", "(0.1, inf)"),
+        ];
+        for &(key, bad, shown, allowed) in cases {
+            let e = rejected(&with_value(key, Float(bad)));
+            assert!(e.starts_with("vehicles/test.toml: "), "{key}: {e}");
+            assert!(e.contains(&format!("{key} = {shown} ")), "{key}: {e}");
+            assert!(e.contains(allowed), "{key}: {e} should say {allowed}");
+        }
+        // The other programs' parameters.
+        let mut stretched = toml::Table::new();
+        stretched.insert("program".into(), "stretched".into());
+        stretched.insert("psi1_deg".into(), Float(0.0));
+        stretched.insert("d".into(), Float(20.0));
+        stretched.insert("psi2_deg".into(), Float(0.0));
+        let e = rejected(&with_value("kinematics.stroke", Table(stretched)));
+        assert!(
+            e.contains("kinematics.stroke.d = 20 ") && e.contains("[-1, 10]"),
+            "{e}"
         );
-        reject("mass_kg = 0.0", &mass, "body.mass_kg = 0", "(0, inf)");
-        let r2 = format!("r2_hat = {}", male.wing.r2_hat);
-        reject("r2_hat = 1.2", &r2, "wing.r2_hat = 1.2", "(0, 1)");
-        reject("r2_hat = 0.4", &r2, "wing.r2_hat = 0.4", "between r1_hat");
-        let f = format!("frequency_hz = {:.1}", male.kinematics.frequency_hz);
-        reject(
-            "frequency_hz = 0.0",
-            &f,
-            "kinematics.frequency_hz = 0",
-            "(0, inf)",
-        );
-        let amp = format!(
-            "stroke_amplitude_deg = {}",
-            male.kinematics.stroke_amplitude_deg
-        );
-        reject(
-            "stroke_amplitude_deg = 95.0",
-            &amp,
-            "kinematics.stroke_amplitude_deg = 95",
-            "(0, 90]",
-        );
-        let len = format!("length_m = {:e}", male.wing.length_m);
-        reject("length_m = nan", &len, "wing.length_m = NaN", "(0, inf)");
-        let rho = format!("air_density_kg_m3 = {}", male.environment.air_density_kg_m3);
-        reject(
-            "air_density_kg_m3 = -1.2",
-            &rho,
-            "environment.air_density_kg_m3",
-            "(0, inf)",
-        );
-        let dz = format!("dz_m = {:e}", male.hinge.dz_m);
-        reject(
-            "dz_m = 1.0",
-            &dz,
-            "hinge.dz_m = 1",
-            "within 10 wing lengths",
-        );
-        let band = format!("band_high_hz = {:.1}", male.haltere.band_high_hz);
-        reject(
-            "band_high_hz = 0.0",
-            &band,
-            "haltere.band_high_hz = 0",
-            "must be in (",
-        );
-        let ixz = format!("hovering_angle_deg = {:.1}", male.body.hovering_angle_deg);
-        reject(
-            "hovering_angle_deg = 200.0",
-            &ixz,
-            "body.hovering_angle_deg = 200",
-            "[-180, 180]",
+        let mut combined = toml::Table::new();
+        for (k, v) in [
+            ("a1_deg", 40.0),
+            ("b1", -2.0),
+            ("psi_e_deg", 0.0),
+            ("psi_deg", 0.0),
+            ("a2_deg", 40.0),
+            ("b2", 2.0),
+            ("psi_c_deg", 0.0),
+            ("d_deg", 0.0),
+        ] {
+            combined.insert(k.into(), Float(v));
+        }
+        combined.insert("program".into(), "combined".into());
+        let e = rejected(&with_value("kinematics.pitch", Table(combined)));
+        assert!(
+            e.contains("kinematics.pitch.b1 = -2 ") && e.contains("[0, 100]"),
+            "{e}"
         );
     }
 

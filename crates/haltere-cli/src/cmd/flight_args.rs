@@ -5,6 +5,7 @@ use haltere_flight::Vehicle;
 use haltere_flight::aero::AeroOptions;
 use haltere_flight::average::{AverageSettings, DEFAULT_BLADE_ELEMENTS, DEFAULT_TIME_STEPS};
 use haltere_flight::trim::{Trim, TrimRequest};
+use haltere_flight::vehicle::{HeaveInput, PitchInput};
 
 /// The vehicle, flight condition and model discretisation.
 #[derive(clap::Args, Debug, Clone)]
@@ -27,6 +28,33 @@ pub struct FlightArgs {
     /// Time samples per stroke for the stroke average.
     #[arg(long, default_value_t = DEFAULT_TIME_STEPS)]
     pub time_steps: usize,
+    /// Input that trims heave, overriding the vehicle file.
+    #[arg(long, value_enum)]
+    pub trim_heave: Option<HeaveArg>,
+    /// Input that trims pitch, overriding the vehicle file.
+    #[arg(long, value_enum)]
+    pub trim_pitch: Option<PitchArg>,
+}
+
+/// Heave trim input on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum HeaveArg {
+    /// Flapping frequency.
+    F,
+    /// Stroke amplitude.
+    #[value(name = "Phi")]
+    Phi,
+}
+
+/// Pitch trim input on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum PitchArg {
+    /// Stroke offset.
+    #[value(name = "phi_off")]
+    PhiOff,
+    /// Stroke-plane inclination.
+    #[value(name = "beta")]
+    Beta,
 }
 
 impl FlightArgs {
@@ -49,7 +77,19 @@ impl FlightArgs {
 
     /// Trims the vehicle at the requested speed with the file's trim choices.
     pub fn trim(&self, avg: &haltere_flight::average::Averager<'_>) -> Result<Trim> {
-        let req = TrimRequest::for_vehicle(avg.vehicle(), self.speed);
+        let mut req = TrimRequest::for_vehicle(avg.vehicle(), self.speed);
+        if let Some(h) = self.trim_heave {
+            req.heave = match h {
+                HeaveArg::F => HeaveInput::Frequency,
+                HeaveArg::Phi => HeaveInput::Amplitude,
+            };
+        }
+        if let Some(p) = self.trim_pitch {
+            req.pitch = match p {
+                PitchArg::PhiOff => PitchInput::StrokeOffset,
+                PitchArg::Beta => PitchInput::StrokePlane,
+            };
+        }
         haltere_flight::trim::trim(avg, &req).context("trimming")
     }
 }

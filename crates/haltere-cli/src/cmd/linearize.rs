@@ -9,6 +9,7 @@ use haltere_lti::model::mat_to_rows;
 
 use super::flight_args::FlightArgs;
 use crate::output::write_new_file;
+use crate::output::{out, outln};
 
 /// The state sets on the command line.
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -40,24 +41,31 @@ pub struct Args {
     json: bool,
 }
 
-fn print_matrix(name: &str, rows: &[Vec<f64>], row_names: &[String], col_names: &[String]) {
-    println!("{name}:");
-    print!("{:>8}", "");
+fn print_matrix(
+    o: &mut String,
+    name: &str,
+    rows: &[Vec<f64>],
+    row_names: &[String],
+    col_names: &[String],
+) {
+    outln!(o, "{name}:");
+    out!(o, "{:>8}", "");
     for c in col_names {
-        print!(" {c:>12}");
+        out!(o, " {c:>12}");
     }
-    println!();
+    outln!(o);
     for (r, row) in row_names.iter().zip(rows) {
-        print!("{r:>8}");
+        out!(o, "{r:>8}");
         for x in row {
-            print!(" {x:>12.5}");
+            out!(o, " {x:>12.5}");
         }
-        println!();
+        outln!(o);
     }
 }
 
 /// Runs `haltere linearize`.
 pub fn run(args: &Args) -> Result<()> {
+    let mut o = String::new();
     let vehicle = args.flight.vehicle()?;
     let avg = Averager::new(&vehicle, args.flight.settings())?;
     let trim = args.flight.trim(&avg)?;
@@ -72,10 +80,11 @@ pub fn run(args: &Args) -> Result<()> {
         write_new_file(path, &text, args.force)?;
     }
     if args.json {
-        println!("{text}");
-        return Ok(());
+        outln!(o, "{text}");
+        return crate::output::print(&o);
     }
-    println!(
+    outln!(
+        o,
         "{} — {} model about {} trim",
         vehicle.name(),
         set.name(),
@@ -87,20 +96,33 @@ pub fn run(args: &Args) -> Result<()> {
     );
     for (name, value, unit) in trim.rows() {
         if unit == "rad" {
-            print!("{name} = {:.4} deg  ", value.to_degrees());
+            out!(o, "{name} = {:.4} deg  ", value.to_degrees());
         } else {
-            print!("{name} = {value:.3} {unit}  ");
+            out!(o, "{name} = {value:.3} {unit}  ");
         }
     }
-    println!();
-    print_matrix("A", &mat_to_rows(&model.a), &model.states, &model.states);
-    print_matrix("B", &mat_to_rows(&model.b), &model.states, &model.inputs);
-    println!(
+    outln!(o);
+    print_matrix(
+        &mut o,
+        "A",
+        &mat_to_rows(&model.a),
+        &model.states,
+        &model.states,
+    );
+    print_matrix(
+        &mut o,
+        "B",
+        &mat_to_rows(&model.b),
+        &model.states,
+        &model.inputs,
+    );
+    outln!(
+        o,
         "step check (central differences at h and h/2): largest relative difference {:.2e}",
         jac.step_check
     );
     if let Some(path) = &args.output {
-        println!("wrote {}", path.display());
+        outln!(o, "wrote {}", path.display());
     }
-    Ok(())
+    crate::output::print(&o)
 }

@@ -5,6 +5,7 @@ use haltere_flight::average::Averager;
 use haltere_flight::linearize::trim_json;
 
 use super::flight_args::FlightArgs;
+use crate::output::outln;
 
 /// Arguments of `haltere trim`.
 #[derive(clap::Args, Debug)]
@@ -18,6 +19,7 @@ pub struct Args {
 
 /// Runs `haltere trim`.
 pub fn run(args: &Args) -> Result<()> {
+    let mut o = String::new();
     let vehicle = args.flight.vehicle()?;
     let avg = Averager::new(&vehicle, args.flight.settings())?;
     let trim = args.flight.trim(&avg)?;
@@ -25,50 +27,62 @@ pub fn run(args: &Args) -> Result<()> {
         let mut obj = trim_json(&trim);
         obj["vehicle"] = vehicle.name().into();
         obj["iterations"] = trim.iterations.into();
-        println!("{}", serde_json::to_string_pretty(&obj)?);
-        return Ok(());
+        outln!(o, "{}", serde_json::to_string_pretty(&obj)?);
+        return crate::output::print(&o);
     }
     let cond = if trim.speed_m_s == 0.0 {
         "hover".to_string()
     } else {
         format!("level flight at {} m/s", trim.speed_m_s)
     };
-    println!(
+    outln!(
+        o,
         "{} — {cond} trim ({} Newton iterations)",
         vehicle.name(),
         trim.iterations
     );
-    println!(
+    outln!(
+        o,
         "solved: {}, {} and theta",
         trim.solved[0].name(),
         trim.solved[1].name()
     );
-    println!("{:<10} {:>14} {:>12}", "input", "value", "");
+    outln!(o, "{:<10} {:>14} {:>12}", "input", "value", "");
     for (name, value, unit) in trim.rows() {
         if unit == "rad" {
-            println!(
+            outln!(
+                o,
                 "{name:<10} {value:>14.6} {unit:<4} ({:.4} deg)",
                 value.to_degrees()
             );
         } else {
-            println!("{name:<10} {value:>14.6} {unit}");
+            outln!(o, "{name:<10} {value:>14.6} {unit}");
         }
     }
     let f = trim.force_residual;
     let m = trim.moment_residual;
-    println!(
+    outln!(
+        o,
         "residual force / mg:      X {:+.2e}  Y {:+.2e}  Z {:+.2e}",
-        f[0], f[1], f[2]
+        f[0],
+        f[1],
+        f[2]
     );
-    println!(
+    outln!(
+        o,
         "residual moment / (mgR):  L {:+.2e}  M {:+.2e}  N {:+.2e}",
-        m[0], m[1], m[2]
+        m[0],
+        m[1],
+        m[2]
     );
     let l = trim.lift;
-    println!(
+    outln!(
+        o,
         "lift coefficient: needed {:.3} at the file's nominal kinematics; the pitch program \
          gives {:.3} at trim; Sane & Dickinson peak {:.3}",
-        l.required_at_nominal, l.effective_at_trim, l.coefficient_peak
+        l.required_at_nominal,
+        l.effective_at_trim,
+        l.coefficient_peak
     );
-    Ok(())
+    crate::output::print(&o)
 }
