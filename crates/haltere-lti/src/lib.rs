@@ -4,6 +4,14 @@
 //! [`StateSpace`] with named, unit-bearing states and inputs. Frequencies are in rad/s unless a
 //! name ends in `_hz`; responses are indexed (output, input, frequency).
 
+pub mod control;
+pub mod error;
+pub mod feedback;
+pub mod freq;
 pub mod model;
+pub mod modes;
+pub mod table;
+pub mod uncertainty;
 
+pub use error::AnalysisError;
 pub use model::{ModelError, StateSpace};
