@@ -2,8 +2,8 @@
 //! linearized, simulated and identified flight-dynamics models.
 
 mod cmd;
-#[allow(dead_code)] // used as soon as the first file-writing subcommand lands
 mod output;
+mod published;
 
 use clap::{Parser, Subcommand};
 
@@ -18,12 +18,19 @@ struct Cli {
 /// One subcommand per step of the data flow; each lives in its own module under `cmd/`,
 /// exposing `Args` (clap) and `run(&Args) -> anyhow::Result<()>`.
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Modes, margins and bandwidth of every input/output pair, and controllability.
+    Analyze(cmd::analyze::Args),
+    /// Controllability gramian measures of a choice of inputs.
+    Reach(cmd::reach::Args),
+}
 
-#[allow(unreachable_code, unused_variables, clippy::match_single_binding)]
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Analyze(args) => cmd::analyze::run(&args),
+        Command::Reach(args) => cmd::reach::run(&args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -168,7 +168,8 @@ pub fn controllability_gramian(a: &Mat<f64>, b: &Mat<f64>) -> Result<Mat<f64>, A
 }
 
 /// Eigen-decomposition of a symmetric positive semi-definite matrix, eigenvalues largest
-/// first, with round-off negatives (above `-n eps lambda_max * 8`) set to zero.
+/// first. Eigenvalues within the round-off bound `8 n eps lambda_max` of zero are set to
+/// zero (an uncontrollable direction then has a zero semi-axis, not one of sqrt(eps)).
 fn psd_eigen(what: &'static str, x: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), AnalysisError> {
     let n = x.nrows();
     let evd = x
@@ -188,7 +189,7 @@ fn psd_eigen(what: &'static str, x: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), A
                 tolerance,
             });
         }
-        vals.push(v.max(0.0));
+        vals.push(if v <= tolerance { 0.0 } else { v });
     }
     let vecs = Mat::from_fn(n, n, |i, j| u[(i, n - 1 - j)]);
     Ok((vals, vecs))

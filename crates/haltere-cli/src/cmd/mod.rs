@@ -1,1 +1,4 @@
 //! One module per subcommand.
+
+pub mod analyze;
+pub mod reach;

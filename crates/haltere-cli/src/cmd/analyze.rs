@@ -1,0 +1,297 @@
+//! `haltere analyze`: modes, margins and bandwidth of every input/output pair, and
+//! controllability of a linear model.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use haltere_lti::StateSpace;
+use haltere_lti::control::{Combination, combination};
+use haltere_lti::freq::{HandlingQualities, default_grid, handling_qualities, siso};
+use haltere_lti::modes::{Mode, modes};
+use serde_json::{Value, json};
+
+/// Arguments of `haltere analyze`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Model file (JSON), or `published:<section>[.<prefix>]` for a published model.
+    #[arg(long)]
+    pub model: String,
+    /// Reverse the sign of these inputs (comma separated) before analysis, so that a loop
+    /// through a negative control derivative is a negative-feedback loop.
+    #[arg(long, value_delimiter = ',')]
+    pub reverse_sign: Vec<String>,
+    /// Output format and destination.
+    #[command(flatten)]
+    pub out: OutputArgs,
+}
+
+/// Where and how a command prints its results.
+#[derive(clap::Args, Debug)]
+pub struct OutputArgs {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the output to this file instead of standard output.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The analysis of one model.
+pub struct Analysis {
+    /// The model analysed.
+    pub model: StateSpace,
+    /// Its modes, least stable first.
+    pub modes: Vec<Mode>,
+    /// Handling qualities of every (output, input) pair.
+    pub responses: Vec<(String, String, HandlingQualities)>,
+    /// Controllability from all inputs together, then from each alone.
+    pub controllability: Vec<Combination>,
+}
+
+/// Runs every analysis on a model.
+///
+/// # Errors
+/// Eigen or SVD failures; a grid frequency that is a pole on the imaginary axis.
+pub fn analyze(model: StateSpace) -> Result<Analysis> {
+    let modes = modes(&model.a, &model.states)?;
+    let grid = default_grid(&model)?;
+    let mut responses = Vec::new();
+    for output in &model.outputs {
+        for input in &model.inputs {
+            let g = siso(&model, input, output)?;
+            responses.push((
+                input.clone(),
+                output.clone(),
+                handling_qualities(&g, &grid)?,
+            ));
+        }
+    }
+    let states: Vec<&str> = model.states.iter().map(String::as_str).collect();
+    let inputs: Vec<&str> = model.inputs.iter().map(String::as_str).collect();
+    let mut controllability = Vec::new();
+    if !inputs.is_empty() {
+        controllability.push(combination(&model, &states, &inputs)?);
+        if inputs.len() > 1 {
+            for u in &inputs {
+                controllability.push(combination(&model, &states, &[u])?);
+            }
+        }
+    }
+    Ok(Analysis {
+        model,
+        modes,
+        responses,
+        controllability,
+    })
+}
+
+/// A number, or the string `"inf"` where the quantity is infinite (no crossing).
+pub fn or_inf(v: Option<f64>) -> Value {
+    v.map_or(json!("inf"), |x| json!(x))
+}
+
+fn hz(v: Option<f64>) -> Option<f64> {
+    v.map(|w| w / (2.0 * std::f64::consts::PI))
+}
+
+fn hq_json(input: &str, output: &str, h: &HandlingQualities) -> Value {
+    let m = &h.margins;
+    json!({
+        "input": input,
+        "output": output,
+        "gain_margin_db": or_inf(m.gain_margin_db),
+        "phase_crossover_rad_s": m.phase_crossover_rad_s,
+        "phase_margin_deg": or_inf(m.phase_margin_deg),
+        "gain_crossover_rad_s": m.gain_crossover_rad_s,
+        "omega_180_rad_s": h.omega_180_rad_s,
+        "bandwidth_gain_rad_s": or_inf(h.bandwidth_gain_rad_s),
+        "bandwidth_phase_rad_s": or_inf(h.bandwidth_phase_rad_s),
+        "bandwidth_rad_s": or_inf(h.bandwidth_rad_s),
+        "bandwidth_gain_hz": or_inf(hz(h.bandwidth_gain_rad_s)),
+        "bandwidth_phase_hz": or_inf(hz(h.bandwidth_phase_rad_s)),
+        "phase_delay_s": h.phase_delay_s,
+    })
+}
+
+/// A combination as JSON: rank and, when A is Hurwitz, the gramian measures.
+pub fn combination_json(c: &Combination) -> Value {
+    let r = c.reachability.as_ref();
+    json!({
+        "inputs": c.inputs,
+        "rank": c.rank.rank,
+        "n": c.rank.n,
+        "controllable": c.rank.full(),
+        "singular_values": c.rank.singular_values,
+        "det_sqrt_gramian": r.map(|r| r.det_sqrt_gramian),
+        "frobenius_sqrt_gramian": r.map(|r| r.frobenius_sqrt_gramian),
+        "ellipsoid_semi_axes": r.map(|r| r.axes.iter().map(|a| a.length).collect::<Vec<_>>()),
+        "gramian": r.map(|r| &r.gramian),
+        "gramian_error": c.reachability_error,
+    })
+}
+
+impl Analysis {
+    /// The analysis as one JSON object.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "states": self.model.states,
+            "inputs": self.model.inputs,
+            "outputs": self.model.outputs,
+            "provenance": self.model.provenance,
+            "eigenvalues": self.modes.iter().map(|m| [m.re, m.im]).collect::<Vec<_>>(),
+            "modes": self.modes,
+            "responses": self.responses.iter()
+                .map(|(i, o, h)| hq_json(i, o, h)).collect::<Vec<_>>(),
+            "controllability": self.controllability.iter().map(combination_json)
+                .collect::<Vec<_>>(),
+        })
+    }
+
+    /// The analysis as text.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let m = &self.model;
+        let _ = writeln!(
+            s,
+            "model: {} states ({}), {} inputs ({}), {} outputs",
+            m.n_states(),
+            m.states.join(", "),
+            m.n_inputs(),
+            m.inputs.join(", "),
+            m.n_outputs()
+        );
+        for (k, v) in &m.provenance {
+            let _ = writeln!(s, "  {k}: {v}");
+        }
+        let _ = writeln!(s, "\nmodes (least stable first):");
+        for md in &self.modes {
+            let _ = write!(
+                s,
+                "  {:>11.4} {:+11.4}i  wn {:9.4} rad/s",
+                md.re, md.im, md.omega_n_rad_s
+            );
+            if let Some(z) = md.damping_ratio {
+                let _ = write!(s, "  zeta {z:7.4}");
+            }
+            if let Some(t) = md.time_constant_s {
+                let _ = write!(s, "  T {t:.4} s");
+            }
+            if let Some(t) = md.time_to_double_s {
+                let _ = write!(s, "  T2 {t:.4} s (unstable)");
+            }
+            if let Some(t) = md.period_s {
+                let _ = write!(s, "  period {t:.4} s");
+            }
+            let shape: Vec<String> = md
+                .shape
+                .iter()
+                .map(|p| format!("{} {:.4}/{:.1}deg", p.state, p.magnitude, p.phase_deg))
+                .collect();
+            let _ = writeln!(s, "\n      eigenvector: {}", shape.join(", "));
+        }
+        let f =
+            |v: Option<f64>, prec: usize| v.map_or("inf".to_string(), |x| format!("{x:.prec$}"));
+        let _ = writeln!(
+            s,
+            "\nhandling qualities (loop = input -> output, unit negative feedback; inf = no crossing):"
+        );
+        let _ = writeln!(
+            s,
+            "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
+            "input->output",
+            "GM dB",
+            "w_gm",
+            "PM deg",
+            "w_pm",
+            "BWgain Hz",
+            "BWphase Hz",
+            "tau_p ms"
+        );
+        for (i, o, h) in &self.responses {
+            let mg = &h.margins;
+            let _ = writeln!(
+                s,
+                "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
+                format!("{i}->{o}"),
+                f(mg.gain_margin_db, 2),
+                f(mg.phase_crossover_rad_s, 2),
+                f(mg.phase_margin_deg, 1),
+                f(mg.gain_crossover_rad_s, 2),
+                f(hz(h.bandwidth_gain_rad_s), 2),
+                f(hz(h.bandwidth_phase_rad_s), 2),
+                h.phase_delay_s
+                    .map_or("n/a".into(), |t| format!("{:.2}", t * 1e3)),
+            );
+        }
+        let _ = writeln!(s, "\ncontrollability:");
+        for c in &self.controllability {
+            let _ = write!(
+                s,
+                "  [{}] rank {}/{}{}",
+                c.inputs.join(", "),
+                c.rank.rank,
+                c.rank.n,
+                if c.rank.full() { " (controllable)" } else { "" }
+            );
+            match (&c.reachability, &c.reachability_error) {
+                (Some(r), _) => {
+                    let _ = writeln!(
+                        s,
+                        "  det(Xc^1/2) {:.6e}  ||Xc^1/2||_F {:.6e}",
+                        r.det_sqrt_gramian, r.frobenius_sqrt_gramian
+                    );
+                }
+                (None, Some(e)) => {
+                    let _ = writeln!(s, "  no gramian: {e}");
+                }
+                (None, None) => {
+                    let _ = writeln!(s);
+                }
+            }
+        }
+        s
+    }
+}
+
+/// Writes `text` to the output file, or prints it.
+///
+/// # Errors
+/// When the file exists without `--force` or cannot be written.
+pub fn emit(text: &str, out: &OutputArgs) -> Result<()> {
+    match &out.output {
+        Some(p) => crate::output::write_new_file(p, text, out.force),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
+    }
+}
+
+/// Runs `haltere analyze`.
+///
+/// # Errors
+/// Model loading and analysis errors, output errors.
+pub fn run(args: &Args) -> Result<()> {
+    let mut model = crate::published::load_model(&args.model)?;
+    for u in &args.reverse_sign {
+        let unit = model.unit(u).to_string();
+        model.scale_input(u, -1.0, &unit)?;
+        model.provenance.insert(
+            format!("sign_reversed_{u}"),
+            "input negated for analysis".into(),
+        );
+    }
+    let a = analyze(model)?;
+    let text = if args.out.json {
+        let mut t = serde_json::to_string_pretty(&a.to_json())?;
+        t.push('\n');
+        t
+    } else {
+        a.to_text()
+    };
+    emit(&text, &args.out)
+}

@@ -1,0 +1,171 @@
+//! `haltere reach`: controllability gramian measures of a choice of inputs (Chapter 7).
+
+use std::fmt::Write as _;
+
+use anyhow::{Result, bail};
+use haltere_lti::StateSpace;
+use haltere_lti::control::{Combination, combination, percent_gain, rank_combinations};
+use serde_json::{Value, json};
+
+use super::analyze::{OutputArgs, combination_json, emit};
+
+/// Units in which the chosen inputs are measured.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Units {
+    /// Degrees (Table 7.1 of the dissertation uses these).
+    Deg,
+    /// Radians, the unit of the model file unless it says otherwise.
+    Rad,
+}
+
+/// Arguments of `haltere reach`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Model file (JSON), or `published:<section>[.<prefix>]` for a published model.
+    #[arg(long)]
+    pub model: String,
+    /// Inputs to use, comma separated (e.g. `beta,phi_off`).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub inputs: Vec<String>,
+    /// States of the sub-system, comma separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub states: Vec<String>,
+    /// Units of the inputs: angle inputs are rescaled from the model's unit (rad unless the
+    /// file says `deg`).
+    #[arg(long, value_enum, default_value = "rad")]
+    pub units: Units,
+    /// Rank every non-empty combination of the inputs.
+    #[arg(long)]
+    pub all_combinations: bool,
+    /// Output format and destination.
+    #[command(flatten)]
+    pub out: OutputArgs,
+}
+
+/// Rescales the named angle inputs to `units`.
+///
+/// # Errors
+/// An unknown input, or one whose unit is not an angle.
+pub fn convert_inputs(ss: &mut StateSpace, inputs: &[&str], units: Units) -> Result<()> {
+    let deg_per_rad = 180.0 / std::f64::consts::PI;
+    for &u in inputs {
+        ss.input_index(u)?;
+        let factor = match (ss.unit(u), units) {
+            ("" | "rad", Units::Deg) => 1.0 / deg_per_rad,
+            ("deg", Units::Rad) => deg_per_rad,
+            ("" | "rad", Units::Rad) | ("deg", Units::Deg) => continue,
+            (other, _) => {
+                bail!("input {u} has unit {other:?}; --units applies to angle inputs (rad or deg)")
+            }
+        };
+        let name = if units == Units::Deg { "deg" } else { "rad" };
+        ss.scale_input(u, factor, name)?;
+    }
+    Ok(())
+}
+
+fn measures(c: &Combination) -> Option<(f64, f64)> {
+    c.reachability
+        .as_ref()
+        .map(|r| (r.det_sqrt_gramian, r.frobenius_sqrt_gramian))
+}
+
+/// Runs `haltere reach`.
+///
+/// # Errors
+/// Model loading, names, units, and a non-Hurwitz A for a single combination.
+pub fn run(args: &Args) -> Result<()> {
+    let mut ss = crate::published::load_model(&args.model)?;
+    let inputs: Vec<&str> = args.inputs.iter().map(String::as_str).collect();
+    let states: Vec<&str> = if args.states.is_empty() {
+        ss.states.iter().map(String::as_str).collect()
+    } else {
+        args.states.iter().map(String::as_str).collect()
+    };
+    let states: Vec<String> = states.iter().map(|s| s.to_string()).collect();
+    let states: Vec<&str> = states.iter().map(String::as_str).collect();
+    convert_inputs(&mut ss, &inputs, args.units)?;
+    let units = if args.units == Units::Deg {
+        "deg"
+    } else {
+        "rad"
+    };
+    let mut text = String::new();
+    if args.all_combinations {
+        let combos = rank_combinations(&ss, &states, &inputs)?;
+        if args.out.json {
+            let list: Vec<Value> = combos.iter().map(combination_json).collect();
+            let v = json!({ "states": states, "input_units": units, "combinations": list });
+            text = serde_json::to_string_pretty(&v)? + "\n";
+        } else {
+            let _ = writeln!(
+                text,
+                "states ({}), inputs in {units}; ranked by det(Xc^1/2); gains in % over the next below",
+                states.join(", ")
+            );
+            let _ = writeln!(
+                text,
+                "  {:<28} {:>6} {:>14} {:>14} {:>9} {:>9}",
+                "inputs", "rank", "det(Xc^1/2)", "||Xc^1/2||_F", "det +%", "frob +%"
+            );
+            for (k, c) in combos.iter().enumerate() {
+                let next = combos.get(k + 1).and_then(measures);
+                let (det, frob, gd, gf) = match (measures(c), next) {
+                    (Some((d, f)), Some((d2, f2))) => (
+                        format!("{d:.4}"),
+                        format!("{f:.4}"),
+                        format!("{:.1}", percent_gain(d, d2)),
+                        format!("{:.1}", percent_gain(f, f2)),
+                    ),
+                    (Some((d, f)), None) => {
+                        (format!("{d:.4}"), format!("{f:.4}"), "".into(), "".into())
+                    }
+                    (None, _) => ("-".into(), "-".into(), "".into(), "".into()),
+                };
+                let _ = writeln!(
+                    text,
+                    "  {:<28} {:>6} {det:>14} {frob:>14} {gd:>9} {gf:>9}",
+                    c.inputs.join(","),
+                    format!("{}/{}", c.rank.rank, c.rank.n),
+                );
+                if let Some(e) = &c.reachability_error {
+                    let _ = writeln!(text, "      {e}");
+                }
+            }
+        }
+    } else {
+        let c = combination(&ss, &states, &inputs)?;
+        let Some(r) = &c.reachability else {
+            bail!(
+                "{}",
+                c.reachability_error
+                    .unwrap_or_else(|| "no gramian".to_string())
+            );
+        };
+        if args.out.json {
+            let mut v = combination_json(&c);
+            v["states"] = json!(states);
+            v["input_units"] = json!(units);
+            v["sqrt_gramian"] = json!(r.sqrt_gramian);
+            v["ellipsoid_axes"] = json!(r.axes);
+            text = serde_json::to_string_pretty(&v)? + "\n";
+        } else {
+            let _ = writeln!(
+                text,
+                "states ({}), inputs ({}) in {units}\n  rank {}/{}{}\n  det(Xc^1/2)  {:.6}\n  ||Xc^1/2||_F {:.6}\n  reachable ellipsoid semi-axes (unit input energy):",
+                states.join(", "),
+                inputs.join(", "),
+                c.rank.rank,
+                c.rank.n,
+                if c.rank.full() { " (controllable)" } else { "" },
+                r.det_sqrt_gramian,
+                r.frobenius_sqrt_gramian
+            );
+            for a in &r.axes {
+                let dir: Vec<String> = a.direction.iter().map(|x| format!("{x:+.4}")).collect();
+                let _ = writeln!(text, "    {:12.6}  along ({})", a.length, dir.join(", "));
+            }
+        }
+    }
+    emit(&text, &args.out)
+}

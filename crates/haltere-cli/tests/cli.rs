@@ -1,0 +1,137 @@
+//! The `analyze` and `reach` commands on published models.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn haltere(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn json(args: &[&str]) -> Value {
+    let (ok, out, err) = haltere(args);
+    assert!(ok, "{args:?} failed: {err}");
+    serde_json::from_str(&out).expect("one JSON object")
+}
+
+#[test]
+fn analyze_prints_the_published_eigenvalues() {
+    let v = json(&[
+        "analyze",
+        "--model",
+        "published:hover_longitudinal_haltere_on",
+        "--json",
+    ]);
+    let ev: Vec<(f64, f64)> = v["eigenvalues"]
+        .as_array()
+        .expect("eigenvalues")
+        .iter()
+        .map(|p| (p[0].as_f64().expect("re"), p[1].as_f64().expect("im")))
+        .collect();
+    // Eq 3.32: -38.56, -3.51 +- 11.26i, -4.65, printed to 0.01.
+    for (re, im) in [(-38.56, 0.0), (-3.51, 11.26), (-3.51, -11.26), (-4.65, 0.0)] {
+        assert!(
+            ev.iter()
+                .any(|&(a, b)| (a - re).abs() <= 0.005 && (b - im).abs() <= 0.005),
+            "{re} {im} not in {ev:?}"
+        );
+    }
+    assert_eq!(v["responses"].as_array().expect("pairs").len(), 12);
+    assert_eq!(v["controllability"][0]["controllable"], true);
+}
+
+#[test]
+fn analyze_attitude_response_matches_table_3_3() {
+    // Table 3.3's "phi_off -> q" row (PM 23 deg, phase bandwidth 4.5 Hz, GM and gain
+    // bandwidth infinite; printed to 1 deg and 0.1 Hz) is met by the pitch-attitude
+    // response, the one ADS-33 defines bandwidth on; the rate response has no -135 deg.
+    let v = json(&[
+        "analyze",
+        "--model",
+        "published:hover_longitudinal_haltere_on",
+        "--json",
+    ]);
+    let r = v["responses"]
+        .as_array()
+        .expect("pairs")
+        .iter()
+        .find(|r| r["input"] == "phi_off" && r["output"] == "theta")
+        .expect("pair");
+    assert_eq!(r["gain_margin_db"], "inf");
+    assert_eq!(r["bandwidth_gain_rad_s"], "inf");
+    assert!((r["phase_margin_deg"].as_f64().expect("pm") - 23.0).abs() <= 0.5);
+    assert!((r["bandwidth_phase_hz"].as_f64().expect("bw") - 4.5).abs() <= 0.05);
+}
+
+#[test]
+fn reach_reproduces_table_7_1_u1() {
+    let args = [
+        "reach",
+        "--model",
+        "published:hover_longitudinal_haltere_on",
+        "--inputs",
+        "beta,phi_off",
+        "--states",
+        "u,q,theta",
+        "--units",
+        "deg",
+        "--json",
+    ];
+    let v = json(&args);
+    // Printed to 0.01.
+    assert!((v["det_sqrt_gramian"].as_f64().expect("det") - 5.87).abs() <= 0.005);
+    assert!((v["frobenius_sqrt_gramian"].as_f64().expect("frob") - 17.04).abs() <= 0.005);
+    let all = json(&[&args[..], &["--all-combinations"]].concat());
+    let c = all["combinations"].as_array().expect("combinations");
+    assert_eq!(c.len(), 3);
+    assert!((c[0]["det_sqrt_gramian"].as_f64().expect("det") - 5.87).abs() <= 0.005);
+}
+
+#[test]
+fn errors_name_the_problem() {
+    let (ok, _, err) = haltere(&[
+        "reach",
+        "--model",
+        "published:forward_longitudinal",
+        "--inputs",
+        "x",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("no input named \"x\""), "{err}");
+    let (ok, _, err) = haltere(&["analyze", "--model", "published:no_such_section"]);
+    assert!(!ok && err.contains("no table [no_such_section]"), "{err}");
+    // The forward-flight model is unstable: no gramian.
+    let path = std::env::temp_dir().join(format!("haltere-cli-test-{}.json", std::process::id()));
+    let fwd = json(&[
+        "analyze",
+        "--model",
+        "published:forward_longitudinal",
+        "--json",
+    ]);
+    assert!(
+        fwd["modes"][0]["time_to_double_s"]
+            .as_f64()
+            .expect("unstable")
+            > 0.0
+    );
+    std::fs::write(
+        &path,
+        r#"{"states":["x"],"inputs":["d"],"A":[[1.0]],"B":[[1.0]]}"#,
+    )
+    .expect("temp file");
+    let p = path.to_str().expect("utf-8 path");
+    let (ok, _, err) = haltere(&["reach", "--model", p, "--inputs", "d"]);
+    assert!(!ok && err.contains("not Hurwitz"), "{err}");
+    // Output files are never overwritten without --force.
+    let (ok, _, err) = haltere(&["analyze", "--model", p, "-o", p]);
+    assert!(!ok && err.contains("already exists"), "{err}");
+    std::fs::remove_file(&path).expect("cleanup");
+}
