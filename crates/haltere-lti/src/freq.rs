@@ -228,18 +228,29 @@ pub fn frequency_response_all(
         .collect())
 }
 
-/// The SISO transfer function `w -> G(jw)` from a named input to a named output.
+/// The SISO transfer function `w -> G(jw)` from a named input to a named output, evaluated
+/// on a single-input single-output copy of the model (one solve per frequency).
 ///
 /// # Errors
 /// [`crate::ModelError::UnknownName`] for a name the model lacks.
-pub fn siso<'a>(
-    ss: &'a StateSpace,
+pub fn siso(
+    ss: &StateSpace,
     input: &str,
     output: &str,
-) -> Result<impl Fn(f64) -> Result<Complex64, AnalysisError> + 'a, AnalysisError> {
+) -> Result<impl Fn(f64) -> Result<Complex64, AnalysisError> + use<>, AnalysisError> {
     let i = ss.input_index(input)?;
     let o = ss.output_index(output)?;
-    Ok(move |w: f64| Ok(ss.transfer_at(Complex64::new(0.0, w))?[(o, i)]))
+    let n = ss.n_states();
+    let one = StateSpace::with_outputs(
+        ss.a.clone(),
+        faer::Mat::from_fn(n, 1, |r, _| ss.b[(r, i)]),
+        faer::Mat::from_fn(1, n, |_, c| ss.c[(o, c)]),
+        faer::Mat::from_fn(1, 1, |_, _| ss.d[(o, i)]),
+        ss.states.clone(),
+        vec![input.to_string()],
+        vec![output.to_string()],
+    )?;
+    Ok(move |w: f64| Ok(one.transfer_at(Complex64::new(0.0, w))?[(0, 0)]))
 }
 
 /// A crossing of a level by the gain or the phase.
@@ -429,10 +440,11 @@ where
     }
 
     /// Phase at `w_to >= w_from`, continued from the grid branch at `w_from` (interval `k`)
-    /// through 1000 log-spaced points per octave, so that it may leave the grid.
+    /// through 100 log-spaced points per octave (finer than the 200 per decade of
+    /// [`default_grid`]), so that it may leave the grid.
     fn phase_continued(&self, k: usize, w_from: f64, w_to: f64) -> Result<f64, AnalysisError> {
         let mut p = self.phase_in(k, w_from)?;
-        let steps = (1000.0 * (w_to / w_from).log2()).ceil().max(1.0) as usize;
+        let steps = (100.0 * (w_to / w_from).log2()).ceil().max(1.0) as usize;
         for i in 1..=steps {
             let w = w_from * (w_to / w_from).powf(i as f64 / steps as f64);
             let raw = (self.g)(w)?.arg().to_degrees();
@@ -512,5 +524,21 @@ where
     F: Fn(f64) -> Result<Complex64, AnalysisError>,
 {
     let fr = FrequencyResponse::sample("", "", g, omega_rad_s)?;
+    Refiner { g, fr }.handling_qualities()
+}
+
+/// As [`handling_qualities`], on a response already sampled from `g` (for example one of
+/// [`frequency_response_all`]), so that many pairs share one factorisation per frequency.
+///
+/// # Errors
+/// Whatever `g` returns while crossings are refined.
+pub fn handling_qualities_sampled<F>(
+    g: &F,
+    fr: FrequencyResponse,
+) -> Result<HandlingQualities, AnalysisError>
+where
+    F: Fn(f64) -> Result<Complex64, AnalysisError>,
+{
+    check_grid(&fr.omega_rad_s)?;
     Refiner { g, fr }.handling_qualities()
 }

@@ -4,6 +4,7 @@
 //! [`StateSpace`] with named, unit-bearing states and inputs. Frequencies are in rad/s unless a
 //! name ends in `_hz`; responses are indexed (output, input, frequency).
 
+pub mod analysis;
 pub mod control;
 pub mod error;
 pub mod feedback;

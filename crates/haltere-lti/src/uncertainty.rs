@@ -6,6 +6,7 @@ use faer::Mat;
 use num_complex::Complex64;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::AnalysisError;
@@ -137,23 +138,35 @@ pub fn pole_spread(
     };
     let nominal = eigenvalues(&closed(&ss.a, &ss.b))?;
     let nominal_structure = pole_structure(&nominal);
+    // Draw every factor first, in one sequence, so the result does not depend on how the
+    // eigenvalue work is split across threads.
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let mut samples = Vec::with_capacity(n_samples);
-    let mut structure_kept = Vec::with_capacity(n_samples);
-    let (mut a, mut b) = (ss.a.clone(), ss.b.clone());
-    for _ in 0..n_samples {
-        for p in parameters {
+    let factors: Vec<f64> = (0..n_samples * parameters.len())
+        .map(|_| {
             let z: f64 = StandardNormal.sample(&mut rng);
-            let f = 1.0 + p.std_percent / 100.0 * z;
-            match p.matrix {
-                Matrix::A => a[(p.row, p.col)] = ss.a[(p.row, p.col)] * f,
-                Matrix::B => b[(p.row, p.col)] = ss.b[(p.row, p.col)] * f,
+            z
+        })
+        .collect();
+    let np = parameters.len();
+    let samples: Vec<Vec<Complex64>> = (0..n_samples)
+        .into_par_iter()
+        .map(|k| {
+            let zs = &factors[k * np..(k + 1) * np];
+            let (mut a, mut b) = (ss.a.clone(), ss.b.clone());
+            for (p, z) in parameters.iter().zip(zs) {
+                let f = 1.0 + p.std_percent / 100.0 * z;
+                match p.matrix {
+                    Matrix::A => a[(p.row, p.col)] = ss.a[(p.row, p.col)] * f,
+                    Matrix::B => b[(p.row, p.col)] = ss.b[(p.row, p.col)] * f,
+                }
             }
-        }
-        let poles = eigenvalues(&closed(&a, &b))?;
-        structure_kept.push(pole_structure(&poles) == nominal_structure);
-        samples.push(poles);
-    }
+            eigenvalues(&closed(&a, &b))
+        })
+        .collect::<Result<_, _>>()?;
+    let structure_kept = samples
+        .iter()
+        .map(|p| pole_structure(p) == nominal_structure)
+        .collect();
     Ok(PoleSpread {
         nominal,
         nominal_structure,

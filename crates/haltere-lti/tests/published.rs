@@ -91,6 +91,21 @@ fn forward_and_lateral_poles() {
         0.05,
         "eq 4.16",
     );
+    // Eq 4.16 eigenvectors of the roll model, printed to 0.001: lambda_2,3 has magnitudes
+    // (0.018, 0.999, 0.043) on (v, p, phi), lambda_4 (0.000, 1.000, 0.006).
+    let m = modes(&roll.a, &roll.states).expect("converges");
+    let pair = m.iter().find(|x| x.im > 0.0).expect("roll pair");
+    let real = m.iter().find(|x| x.re < -100.0).expect("roll subsidence");
+    for (mode, want) in [(pair, [0.018, 0.999, 0.043]), (real, [0.0, 1.0, 0.006])] {
+        for (p, w) in mode.shape.iter().zip(want) {
+            assert!(
+                (p.magnitude - w).abs() <= 5e-4,
+                "{}: {} vs {w}",
+                p.state,
+                p.magnitude
+            );
+        }
+    }
     // Table 6.1 (female): roll model from its derivatives, yaw from N_r.
     let t = &common::published()["hover_lateral_female"]["table_6_1"];
     let d = |k: &str| t[k].as_array().expect("row")[0].as_float().expect("value");

@@ -5,10 +5,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Result;
-use haltere_lti::StateSpace;
-use haltere_lti::control::{Combination, combination};
-use haltere_lti::freq::{HandlingQualities, default_grid, handling_qualities, siso};
-use haltere_lti::modes::{Mode, modes};
+use haltere_lti::analysis::{Analysis, analyze};
+use haltere_lti::control::Combination;
+use haltere_lti::freq::HandlingQualities;
 use serde_json::{Value, json};
 
 /// Arguments of `haltere analyze`.
@@ -38,55 +37,6 @@ pub struct OutputArgs {
     /// Overwrite the output file if it exists.
     #[arg(long)]
     pub force: bool,
-}
-
-/// The analysis of one model.
-pub struct Analysis {
-    /// The model analysed.
-    pub model: StateSpace,
-    /// Its modes, least stable first.
-    pub modes: Vec<Mode>,
-    /// Handling qualities of every (output, input) pair.
-    pub responses: Vec<(String, String, HandlingQualities)>,
-    /// Controllability from all inputs together, then from each alone.
-    pub controllability: Vec<Combination>,
-}
-
-/// Runs every analysis on a model.
-///
-/// # Errors
-/// Eigen or SVD failures; a grid frequency that is a pole on the imaginary axis.
-pub fn analyze(model: StateSpace) -> Result<Analysis> {
-    let modes = modes(&model.a, &model.states)?;
-    let grid = default_grid(&model)?;
-    let mut responses = Vec::new();
-    for output in &model.outputs {
-        for input in &model.inputs {
-            let g = siso(&model, input, output)?;
-            responses.push((
-                input.clone(),
-                output.clone(),
-                handling_qualities(&g, &grid)?,
-            ));
-        }
-    }
-    let states: Vec<&str> = model.states.iter().map(String::as_str).collect();
-    let inputs: Vec<&str> = model.inputs.iter().map(String::as_str).collect();
-    let mut controllability = Vec::new();
-    if !inputs.is_empty() {
-        controllability.push(combination(&model, &states, &inputs)?);
-        if inputs.len() > 1 {
-            for u in &inputs {
-                controllability.push(combination(&model, &states, &[u])?);
-            }
-        }
-    }
-    Ok(Analysis {
-        model,
-        modes,
-        responses,
-        controllability,
-    })
 }
 
 /// A number, or the string `"inf"` where the quantity is infinite (no crossing).
@@ -134,127 +84,118 @@ pub fn combination_json(c: &Combination) -> Value {
     })
 }
 
-impl Analysis {
-    /// The analysis as one JSON object.
-    pub fn to_json(&self) -> Value {
-        json!({
-            "states": self.model.states,
-            "inputs": self.model.inputs,
-            "outputs": self.model.outputs,
-            "provenance": self.model.provenance,
-            "eigenvalues": self.modes.iter().map(|m| [m.re, m.im]).collect::<Vec<_>>(),
-            "modes": self.modes,
-            "responses": self.responses.iter()
-                .map(|(i, o, h)| hq_json(i, o, h)).collect::<Vec<_>>(),
-            "controllability": self.controllability.iter().map(combination_json)
-                .collect::<Vec<_>>(),
-        })
-    }
+/// The analysis as one JSON object.
+pub fn to_json(a: &Analysis) -> Value {
+    json!({
+        "states": a.model.states,
+        "inputs": a.model.inputs,
+        "outputs": a.model.outputs,
+        "provenance": a.model.provenance,
+        "eigenvalues": a.modes.iter().map(|m| [m.re, m.im]).collect::<Vec<_>>(),
+        "modes": a.modes,
+        "responses": a.responses.iter()
+            .map(|r| hq_json(&r.input, &r.output, &r.qualities)).collect::<Vec<_>>(),
+        "controllability": a.controllability.iter().map(combination_json)
+            .collect::<Vec<_>>(),
+    })
+}
 
-    /// The analysis as text.
-    pub fn to_text(&self) -> String {
-        let mut s = String::new();
-        let m = &self.model;
-        let _ = writeln!(
+/// The analysis as text.
+pub fn to_text(a: &Analysis) -> String {
+    let mut s = String::new();
+    let m = &a.model;
+    let _ = writeln!(
+        s,
+        "model: {} states ({}), {} inputs ({}), {} outputs",
+        m.n_states(),
+        m.states.join(", "),
+        m.n_inputs(),
+        m.inputs.join(", "),
+        m.n_outputs()
+    );
+    for (k, v) in &m.provenance {
+        let _ = writeln!(s, "  {k}: {v}");
+    }
+    let _ = writeln!(s, "\nmodes (least stable first):");
+    for md in &a.modes {
+        let _ = write!(
             s,
-            "model: {} states ({}), {} inputs ({}), {} outputs",
-            m.n_states(),
-            m.states.join(", "),
-            m.n_inputs(),
-            m.inputs.join(", "),
-            m.n_outputs()
+            "  {:>11.4} {:+11.4}i  wn {:9.4} rad/s",
+            md.re, md.im, md.omega_n_rad_s
         );
-        for (k, v) in &m.provenance {
-            let _ = writeln!(s, "  {k}: {v}");
+        if let Some(z) = md.damping_ratio {
+            let _ = write!(s, "  zeta {z:7.4}");
         }
-        let _ = writeln!(s, "\nmodes (least stable first):");
-        for md in &self.modes {
-            let _ = write!(
-                s,
-                "  {:>11.4} {:+11.4}i  wn {:9.4} rad/s",
-                md.re, md.im, md.omega_n_rad_s
-            );
-            if let Some(z) = md.damping_ratio {
-                let _ = write!(s, "  zeta {z:7.4}");
-            }
-            if let Some(t) = md.time_constant_s {
-                let _ = write!(s, "  T {t:.4} s");
-            }
-            if let Some(t) = md.time_to_double_s {
-                let _ = write!(s, "  T2 {t:.4} s (unstable)");
-            }
-            if let Some(t) = md.period_s {
-                let _ = write!(s, "  period {t:.4} s");
-            }
-            let shape: Vec<String> = md
-                .shape
-                .iter()
-                .map(|p| format!("{} {:.4}/{:.1}deg", p.state, p.magnitude, p.phase_deg))
-                .collect();
-            let _ = writeln!(s, "\n      eigenvector: {}", shape.join(", "));
+        if let Some(t) = md.time_constant_s {
+            let _ = write!(s, "  T {t:.4} s");
         }
-        let f =
-            |v: Option<f64>, prec: usize| v.map_or("inf".to_string(), |x| format!("{x:.prec$}"));
-        let _ = writeln!(
-            s,
-            "\nhandling qualities (loop = input -> output, unit negative feedback; inf = no crossing):"
-        );
+        if let Some(t) = md.time_to_double_s {
+            let _ = write!(s, "  T2 {t:.4} s (unstable)");
+        }
+        if let Some(t) = md.period_s {
+            let _ = write!(s, "  period {t:.4} s");
+        }
+        let shape: Vec<String> = md
+            .shape
+            .iter()
+            .map(|p| format!("{} {:.4}/{:.1}deg", p.state, p.magnitude, p.phase_deg))
+            .collect();
+        let _ = writeln!(s, "\n      eigenvector: {}", shape.join(", "));
+    }
+    let f = |v: Option<f64>, prec: usize| v.map_or("inf".to_string(), |x| format!("{x:.prec$}"));
+    let _ = writeln!(
+        s,
+        "\nhandling qualities (loop = input -> output, unit negative feedback; inf = no crossing):"
+    );
+    let _ = writeln!(
+        s,
+        "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
+        "input->output", "GM dB", "w_gm", "PM deg", "w_pm", "BWgain Hz", "BWphase Hz", "tau_p ms"
+    );
+    for r in &a.responses {
+        let (i, o, h) = (&r.input, &r.output, &r.qualities);
+        let mg = &h.margins;
         let _ = writeln!(
             s,
             "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
-            "input->output",
-            "GM dB",
-            "w_gm",
-            "PM deg",
-            "w_pm",
-            "BWgain Hz",
-            "BWphase Hz",
-            "tau_p ms"
+            format!("{i}->{o}"),
+            f(mg.gain_margin_db, 2),
+            f(mg.phase_crossover_rad_s, 2),
+            f(mg.phase_margin_deg, 1),
+            f(mg.gain_crossover_rad_s, 2),
+            f(hz(h.bandwidth_gain_rad_s), 2),
+            f(hz(h.bandwidth_phase_rad_s), 2),
+            h.phase_delay_s
+                .map_or("n/a".into(), |t| format!("{:.2}", t * 1e3)),
         );
-        for (i, o, h) in &self.responses {
-            let mg = &h.margins;
-            let _ = writeln!(
-                s,
-                "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
-                format!("{i}->{o}"),
-                f(mg.gain_margin_db, 2),
-                f(mg.phase_crossover_rad_s, 2),
-                f(mg.phase_margin_deg, 1),
-                f(mg.gain_crossover_rad_s, 2),
-                f(hz(h.bandwidth_gain_rad_s), 2),
-                f(hz(h.bandwidth_phase_rad_s), 2),
-                h.phase_delay_s
-                    .map_or("n/a".into(), |t| format!("{:.2}", t * 1e3)),
-            );
-        }
-        let _ = writeln!(s, "\ncontrollability:");
-        for c in &self.controllability {
-            let _ = write!(
-                s,
-                "  [{}] rank {}/{}{}",
-                c.inputs.join(", "),
-                c.rank.rank,
-                c.rank.n,
-                if c.rank.full() { " (controllable)" } else { "" }
-            );
-            match (&c.reachability, &c.reachability_error) {
-                (Some(r), _) => {
-                    let _ = writeln!(
-                        s,
-                        "  det(Xc^1/2) {:.6e}  ||Xc^1/2||_F {:.6e}",
-                        r.det_sqrt_gramian, r.frobenius_sqrt_gramian
-                    );
-                }
-                (None, Some(e)) => {
-                    let _ = writeln!(s, "  no gramian: {e}");
-                }
-                (None, None) => {
-                    let _ = writeln!(s);
-                }
+    }
+    let _ = writeln!(s, "\ncontrollability:");
+    for c in &a.controllability {
+        let _ = write!(
+            s,
+            "  [{}] rank {}/{}{}",
+            c.inputs.join(", "),
+            c.rank.rank,
+            c.rank.n,
+            if c.rank.full() { " (controllable)" } else { "" }
+        );
+        match (&c.reachability, &c.reachability_error) {
+            (Some(r), _) => {
+                let _ = writeln!(
+                    s,
+                    "  det(Xc^1/2) {:.6e}  ||Xc^1/2||_F {:.6e}",
+                    r.det_sqrt_gramian, r.frobenius_sqrt_gramian
+                );
+            }
+            (None, Some(e)) => {
+                let _ = writeln!(s, "  no gramian: {e}");
+            }
+            (None, None) => {
+                let _ = writeln!(s);
             }
         }
-        s
     }
+    s
 }
 
 /// Writes `text` to the output file, or prints it.
@@ -287,11 +228,11 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let a = analyze(model)?;
     let text = if args.out.json {
-        let mut t = serde_json::to_string_pretty(&a.to_json())?;
+        let mut t = serde_json::to_string_pretty(&to_json(&a))?;
         t.push('\n');
         t
     } else {
-        a.to_text()
+        to_text(&a)
     };
     emit(&text, &args.out)
 }
