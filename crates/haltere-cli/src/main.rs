@@ -3,6 +3,7 @@
 
 mod cmd;
 mod output;
+mod published;
 
 use clap::{Parser, Subcommand};
 
@@ -22,13 +23,19 @@ enum Command {
     Trim(cmd::trim::Args),
     /// Stroke-averaged linear model (A, B) about trim, written as a model file.
     Linearize(cmd::linearize::Args),
+    /// Modes, margins and bandwidth of every input/output pair, and controllability.
+    Analyze(cmd::analyze::Args),
+    /// Controllability gramian measures of a choice of inputs.
+    Reach(cmd::reach::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result: anyhow::Result<()> = match cli.command {
         Command::Trim(args) => cmd::trim::run(&args),
         Command::Linearize(args) => cmd::linearize::run(&args),
+        Command::Analyze(args) => cmd::analyze::run(&args),
+        Command::Reach(args) => cmd::reach::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

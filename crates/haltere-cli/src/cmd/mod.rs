@@ -1,5 +1,7 @@
 //! One module per subcommand, each with `Args` and `run`.
 
+pub mod analyze;
 pub mod flight_args;
 pub mod linearize;
+pub mod reach;
 pub mod trim;
