@@ -72,6 +72,34 @@ fn analyze_attitude_response_matches_table_3_3() {
 }
 
 #[test]
+fn reversed_inputs_match_table_3_3_phase_margins() {
+    // M_beta and Z_Phi are negative, so Table 3.3's margins are those of -beta and -Phi:
+    // beta -> pitch attitude PM 37 deg, Phi -> w PM 106 deg (printed to 1 deg). The
+    // beta phase bandwidth (6.2 Hz printed, 5.97 Hz here) is not reproduced by the
+    // published matrices, so it is not asserted.
+    let v = json(&[
+        "analyze",
+        "--model",
+        "published:hover_longitudinal_haltere_on",
+        "--reverse-sign",
+        "beta,Phi",
+        "--json",
+    ]);
+    let pm = |i: &str, o: &str| {
+        v["responses"]
+            .as_array()
+            .expect("pairs")
+            .iter()
+            .find(|r| r["input"] == i && r["output"] == o)
+            .expect("pair")["phase_margin_deg"]
+            .as_f64()
+            .expect("finite margin")
+    };
+    assert!((pm("beta", "theta") - 37.0).abs() <= 0.5);
+    assert!((pm("Phi", "w") - 106.0).abs() <= 0.5);
+}
+
+#[test]
 fn reach_reproduces_table_7_1_u1() {
     let args = [
         "reach",
