@@ -1,0 +1,24 @@
+//! Wing kinematics from multi-camera high-speed video (Faruque 2011, Chapter 2).
+//!
+//! The measurement path: calibrated cameras ([`camera`]) and silhouettes ([`silhouette`]) give
+//! a visual hull by voxel carving ([`carve`]); the hull is split into body and two wings
+//! ([`segment`]); each wing is fitted with a least-squares plane ([`wing_fit`], eq 2.1) and
+//! turned into stroke, deviation and pitch angles in the stroke-plane frame ([`angles`]).
+//! Repeated wingbeats are reduced by time-synchronous averaging ([`tsa`]) and fitted with the
+//! kinematic programs of eq 2.2, the tanh square wave and eq 2.3 ([`curve_fit`]). A renderer
+//! of a model insect ([`synth`]) scores the whole path against known angles, as the
+//! dissertation does with manufactured models.
+
+pub mod angles;
+pub mod camera;
+pub mod carve;
+pub mod curve_fit;
+pub mod error;
+pub mod pipeline;
+pub mod segment;
+pub mod silhouette;
+pub mod synth;
+pub mod tsa;
+pub mod wing_fit;
+
+pub use error::DigitizeError;

@@ -1,0 +1,354 @@
+//! Silhouettes: binary masks from image sequences by background subtraction, threshold and
+//! morphological clean-up (Faruque 2011, sec 2.3.2), with a summed-area table for fast
+//! rectangle queries during carving.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::DigitizeError;
+
+/// A binary image, row-major, row 0 at the top of the image file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mask {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// `true` where the animal is.
+    pub data: Vec<bool>,
+}
+
+impl Mask {
+    /// A mask from a per-pixel predicate on the row-major index.
+    pub fn from_fn(width: u32, height: u32, f: impl Fn(usize) -> bool) -> Self {
+        let n = width as usize * height as usize;
+        Self {
+            width,
+            height,
+            data: (0..n).map(f).collect(),
+        }
+    }
+
+    /// Value at (col, row); outside the image is background.
+    pub fn get(&self, col: i64, row: i64) -> bool {
+        col >= 0
+            && row >= 0
+            && (col as u32) < self.width
+            && (row as u32) < self.height
+            && self.data[row as usize * self.width as usize + col as usize]
+    }
+
+    /// Number of foreground pixels.
+    pub fn count(&self) -> usize {
+        self.data.iter().filter(|&&b| b).count()
+    }
+
+    /// Centroid (col, row) of the foreground, pixel-centre coordinates.
+    pub fn centroid(&self) -> Option<(f64, f64)> {
+        let (mut n, mut sx, mut sy) = (0usize, 0.0, 0.0);
+        let w = self.width as usize;
+        for (i, _) in self.data.iter().enumerate().filter(|(_, b)| **b) {
+            n += 1;
+            sx += (i % w) as f64 + 0.5;
+            sy += (i / w) as f64 + 0.5;
+        }
+        (n > 0).then(|| (sx / n as f64, sy / n as f64))
+    }
+
+    /// Binary erosion then dilation (opening) with a 3x3 square, `passes` times each:
+    /// removes isolated noise pixels narrower than 2 * passes + 1.
+    pub fn open(&self, passes: usize) -> Self {
+        let mut m = self.clone();
+        for _ in 0..passes {
+            m = m.morph(false);
+        }
+        for _ in 0..passes {
+            m = m.morph(true);
+        }
+        m
+    }
+
+    /// Binary dilation then erosion (closing) with a 3x3 square: fills pinholes.
+    pub fn close(&self, passes: usize) -> Self {
+        let mut m = self.clone();
+        for _ in 0..passes {
+            m = m.morph(true);
+        }
+        for _ in 0..passes {
+            m = m.morph(false);
+        }
+        m
+    }
+
+    fn morph(&self, dilate: bool) -> Self {
+        let w = self.width as i64;
+        Self::from_fn(self.width, self.height, |i| {
+            let (c, r) = (i as i64 % w, i as i64 / w);
+            let mut any = false;
+            let mut all = true;
+            for dr in -1..=1 {
+                for dc in -1..=1 {
+                    let v = self.get(c + dc, r + dr);
+                    any |= v;
+                    all &= v;
+                }
+            }
+            if dilate { any } else { all }
+        })
+    }
+}
+
+/// Summed-area table of a mask: O(1) count of foreground pixels in any rectangle.
+#[derive(Debug, Clone)]
+pub struct Integral {
+    w: usize,
+    h: usize,
+    s: Vec<u32>,
+}
+
+impl Integral {
+    /// Builds the table.
+    pub fn new(m: &Mask) -> Self {
+        let (w, h) = (m.width as usize, m.height as usize);
+        let mut s = vec![0u32; (w + 1) * (h + 1)];
+        for r in 0..h {
+            let mut row = 0u32;
+            for c in 0..w {
+                row += u32::from(m.data[r * w + c]);
+                s[(r + 1) * (w + 1) + c + 1] = s[r * (w + 1) + c + 1] + row;
+            }
+        }
+        Self { w, h, s }
+    }
+
+    /// Foreground pixels in columns `c0..c1` and rows `r0..r1` (clipped to the image).
+    pub fn count(&self, c0: i64, c1: i64, r0: i64, r1: i64) -> u32 {
+        let cl = |v: i64, hi: usize| v.clamp(0, hi as i64) as usize;
+        let (c0, c1, r0, r1) = (
+            cl(c0, self.w),
+            cl(c1, self.w),
+            cl(r0, self.h),
+            cl(r1, self.h),
+        );
+        if c1 <= c0 || r1 <= r0 {
+            return 0;
+        }
+        let i = |r: usize, c: usize| self.s[r * (self.w + 1) + c];
+        i(r1, c1) + i(r0, c0) - i(r0, c1) - i(r1, c0)
+    }
+
+    /// Image width.
+    pub fn width(&self) -> usize {
+        self.w
+    }
+
+    /// Image height.
+    pub fn height(&self) -> usize {
+        self.h
+    }
+}
+
+/// How to separate the animal from the background.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SilhouetteParams {
+    /// A pixel is foreground when it is darker than the background by more than this
+    /// fraction of the background-to-darkest range.
+    pub threshold_fraction: f64,
+    /// Opening passes (3x3) to remove noise.
+    pub open_passes: usize,
+    /// Closing passes (3x3) to fill pinholes.
+    pub close_passes: usize,
+}
+
+impl Default for SilhouetteParams {
+    fn default() -> Self {
+        Self {
+            threshold_fraction: 0.5,
+            open_passes: 1,
+            close_passes: 1,
+        }
+    }
+}
+
+/// A grey image as f32 (8- and 16-bit sources scaled to 0-1).
+#[derive(Debug, Clone)]
+pub struct Grey {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Row-major values in [0, 1].
+    pub data: Vec<f32>,
+}
+
+/// Reads a PNG or TIFF (8 or 16 bit, grey or colour -> luma) as a grey image.
+pub fn read_grey(path: &Path) -> Result<Grey, DigitizeError> {
+    let img = image::open(path).map_err(|e| DigitizeError::Image {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let g = img.to_luma32f();
+    Ok(Grey {
+        width: g.width(),
+        height: g.height(),
+        data: g.into_raw(),
+    })
+}
+
+/// Writes an 8-bit grey PNG.
+pub fn write_png(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), DigitizeError> {
+    image::save_buffer(path, data, width, height, image::ExtendedColorType::L8).map_err(|e| {
+        DigitizeError::Image {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    })
+}
+
+/// Per-pixel background: the temporal median of the frames (the animal must move across
+/// each pixel for less than half the sequence).
+pub fn median_background(frames: &[Grey]) -> Result<Grey, DigitizeError> {
+    let first = frames
+        .first()
+        .ok_or_else(|| DigitizeError::NotEnoughData("no frames for a background".into()))?;
+    if frames
+        .iter()
+        .any(|f| f.width != first.width || f.height != first.height)
+    {
+        return Err(DigitizeError::Views("frames differ in size".into()));
+    }
+    let n = first.data.len();
+    let mut data = vec![0f32; n];
+    let mut buf = Vec::with_capacity(frames.len());
+    for (i, d) in data.iter_mut().enumerate() {
+        buf.clear();
+        buf.extend(frames.iter().map(|f| f.data[i]));
+        buf.sort_by(f32::total_cmp);
+        *d = buf[buf.len() / 2];
+    }
+    Ok(Grey {
+        width: first.width,
+        height: first.height,
+        data,
+    })
+}
+
+/// Dark-animal-on-bright-background silhouette: background subtraction, threshold, clean-up.
+/// The threshold sits at `threshold_fraction` of the way from no change to the largest
+/// darkening in the frame, but never below 5 % of full scale (so an empty frame stays empty).
+pub fn extract(
+    frame: &Grey,
+    background: &Grey,
+    p: &SilhouetteParams,
+) -> Result<Mask, DigitizeError> {
+    if frame.width != background.width || frame.height != background.height {
+        return Err(DigitizeError::Views(format!(
+            "frame {}x{} and background {}x{} differ",
+            frame.width, frame.height, background.width, background.height
+        )));
+    }
+    if !(p.threshold_fraction > 0.0 && p.threshold_fraction < 1.0) {
+        return Err(DigitizeError::BadParameter {
+            name: "threshold_fraction",
+            value: p.threshold_fraction,
+            allowed: "(0, 1)",
+        });
+    }
+    let diff: Vec<f32> = background
+        .data
+        .iter()
+        .zip(&frame.data)
+        .map(|(b, f)| b - f)
+        .collect();
+    let max = diff.iter().copied().fold(0f32, f32::max);
+    let thr = (max * p.threshold_fraction as f32).max(0.05);
+    let m = Mask::from_fn(frame.width, frame.height, |i| diff[i] > thr);
+    Ok(m.open(p.open_passes).close(p.close_passes))
+}
+
+/// Crops a mask to a region of interest (col0, row0, width, height); pixels outside become
+/// background (the mask keeps its size so the calibration still applies).
+pub fn apply_roi(m: &Mask, roi: [u32; 4]) -> Mask {
+    let [c0, r0, w, h] = roi;
+    let width = m.width as usize;
+    Mask::from_fn(m.width, m.height, |i| {
+        let (c, r) = ((i % width) as u32, (i / width) as u32);
+        c >= c0 && c < c0.saturating_add(w) && r >= r0 && r < r0.saturating_add(h) && m.data[i]
+    })
+}
+
+/// Image files (png, tif, tiff) in a folder, sorted by name.
+pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, DigitizeError> {
+    let rd = std::fs::read_dir(dir).map_err(|source| DigitizeError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let ext = p
+                .extension()
+                .map(|e| e.to_string_lossy().to_ascii_lowercase())
+                .unwrap_or_default();
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
+            matches!(ext.as_str(), "png" | "tif" | "tiff") && stem != "background"
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integral_counts_match_brute_force() {
+        let m = Mask::from_fn(37, 23, |i| (i * 7919) % 5 < 2);
+        let s = Integral::new(&m);
+        for &(c0, c1, r0, r1) in &[(0, 37, 0, 23), (3, 9, 4, 20), (-5, 4, 10, 40), (8, 8, 0, 5)] {
+            let mut n = 0;
+            for r in r0..r1 {
+                for c in c0..c1 {
+                    n += u32::from(m.get(c, r));
+                }
+            }
+            assert_eq!(s.count(c0, c1, r0, r1), n);
+        }
+    }
+
+    /// A dark square on a noisy background comes back exactly after subtraction, threshold
+    /// and clean-up; isolated noise spikes are removed by the opening.
+    #[test]
+    fn extraction_recovers_square() {
+        let (w, h) = (60u32, 40u32);
+        let inside = |i: usize| {
+            let (c, r) = (i % w as usize, i / w as usize);
+            (20..35).contains(&c) && (10..25).contains(&r)
+        };
+        let bg = Grey {
+            width: w,
+            height: h,
+            data: vec![0.8; (w * h) as usize],
+        };
+        let mut data: Vec<f32> = (0..(w * h) as usize)
+            .map(|i| if inside(i) { 0.2 } else { 0.8 })
+            .collect();
+        data[5] = 0.1; // a single dark noise pixel
+        let fr = Grey {
+            width: w,
+            height: h,
+            data,
+        };
+        let m = extract(&fr, &bg, &SilhouetteParams::default()).expect("same size");
+        for i in 0..(w * h) as usize {
+            assert_eq!(m.data[i], inside(i), "pixel {i}");
+        }
+        let roi = apply_roi(&m, [0, 0, 25, 40]);
+        assert_eq!(roi.count(), 5 * 15);
+    }
+}

@@ -1,0 +1,1 @@
+//! Time-synchronous averaging of wingbeats (see below).

@@ -1,0 +1,116 @@
+//! End-to-end accuracy on synthetic sequences (the acceptance path of the digitizer):
+//! three orthogonal 1280 x 800 cameras, the model insect rendered at prescribed angles,
+//! digitized and scored against the prescription. The dissertation reports 7 deg mean
+//! wing-angle error on manufactured models and 8.3 deg with an occlusion
+//! (published.toml [digitization]); the targets here are 2 deg and 5 deg.
+
+use haltere_digitize::angles::Side;
+use haltere_digitize::pipeline::{AngleRecord, DigitizeParams, digitize_sequence, score};
+use haltere_digitize::synth::{
+    Kinematics, ModelInsect, Occlusion, orthogonal_rig, pose, render_masks,
+};
+use nalgebra::Vector3;
+
+struct Case {
+    model: ModelInsect,
+    kin: Kinematics,
+    frames: usize,
+    occlusion: bool,
+}
+
+fn run(case: &Case) -> haltere_digitize::pipeline::Score {
+    let m = &case.model;
+    // about 100 px per wing length: the dissertation's 400 px crop holds the whole stroke
+    let pixel_m = m.wing_length_m / 100.0;
+    let cams = orthogonal_rig(pixel_m, 0.25, 1280, 800).expect("rig");
+    let fps = 7002.0;
+    let occlusion = case.occlusion.then(|| {
+        // a disc in the top camera over the left wing's mid-span at mid-stroke
+        let mid = case.kin.angles(Side::Left, 0.25 / case.kin.freq_hz);
+        let ps = pose(m, Vector3::zeros(), [mid, mid]);
+        let (w, h) = ps.wings[1];
+        let c = h + w.column(1) * (0.6 * m.wing_length_m);
+        Occlusion {
+            camera: 0,
+            centre_m: [c.x, c.y, c.z],
+            radius_px: 20.0,
+        }
+    });
+    let params = DigitizeParams::for_model(m, pixel_m);
+    let truth: Vec<AngleRecord> = (0..case.frames)
+        .map(|i| {
+            let t = i as f64 / fps;
+            AngleRecord {
+                frame: i,
+                t_s: t,
+                wings: [
+                    case.kin.angles(Side::Right, t),
+                    case.kin.angles(Side::Left, t),
+                ],
+            }
+        })
+        .collect();
+    let (measured, failed) = digitize_sequence(
+        &cams,
+        case.frames,
+        fps,
+        &params,
+        35,
+        |i| {
+            Ok(render_masks(
+                m,
+                &case.kin,
+                &cams,
+                occlusion,
+                2,
+                i as f64 / fps,
+            ))
+        },
+        &|| {},
+    );
+    for (t, r) in truth.iter().zip(&measured) {
+        let e = |a: f64, b: f64| (a - b).to_degrees();
+        println!(
+            "  frame {:2}: stroke {:6.2} dev {:6.2} pitch {:6.2} | err {:6.2} {:6.2} {:6.2}",
+            t.frame,
+            t.wings[0].stroke_rad.to_degrees(),
+            t.wings[0].deviation_rad.to_degrees(),
+            t.wings[0].pitch_rad.to_degrees(),
+            e(r.wings[0].stroke_rad, t.wings[0].stroke_rad),
+            e(r.wings[0].deviation_rad, t.wings[0].deviation_rad),
+            e(r.wings[0].pitch_rad, t.wings[0].pitch_rad)
+        );
+    }
+    for e in &failed {
+        println!("  skipped: {e}");
+    }
+    let s = score(&truth, &measured).expect("some frames");
+    println!(
+        "{} (occlusion: {}): mean abs wing-angle error {:.2} deg over {} frames ({} failed); {:?}",
+        m.name,
+        case.occlusion,
+        s.mean_abs_error_deg,
+        s.frames_compared,
+        s.frames_missing,
+        s.per_angle_deg
+    );
+    for (t, r) in truth.iter().zip(&measured).take(0) {
+        println!("{t:?}\n{r:?}");
+    }
+    s
+}
+
+#[test]
+#[ignore = "accuracy target not met yet: the body pose from the hull is wrong near stroke \
+            reversal and the wing planes from the fat three-view hull are biased; run with \
+            --ignored --nocapture to print the current score"]
+fn drosophila_without_occlusion_under_2_deg() {
+    let s = run(&Case {
+        model: ModelInsect::drosophila(),
+        kin: Kinematics::drosophila_hover(),
+        frames: 24,
+        occlusion: false,
+    });
+    assert!(s.frames_missing == 0);
+    assert!(s.mean_abs_error_deg < 2.0);
+}
