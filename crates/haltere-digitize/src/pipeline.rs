@@ -29,6 +29,9 @@ pub struct DigitizeParams {
     pub outboard_min_m: f64,
     /// Angle from the stroke plane's x axis up to the body long axis (chi - beta), rad.
     pub body_to_stroke_plane_rad: f64,
+    /// Morphology prior (body template, wing planform), when the silhouettes should be
+    /// used to refine the wing angles (see [`crate::wing_fit::refine`]).
+    pub morphology: Option<ModelInsect>,
 }
 
 impl DigitizeParams {
@@ -55,36 +58,14 @@ impl DigitizeParams {
                 forward_hint: [1.0, 0.0, 0.0],
                 right_hint: [0.0, 1.0, 0.0],
                 wing_seed_distance_m: 0.6 * m.wing_length_m,
-                body_half_length_m: 0.5 * body_length(m) - body_radius(m),
-                body_radius_m: 1.15 * body_radius(m),
+                body_ellipsoids: vec![m.head, m.thorax, m.abdomen],
             },
             hinge_body_m: m.hinge_body_m,
             outboard_min_m: 0.3 * m.wing_length_m,
             body_to_stroke_plane_rad: m.body_to_stroke_plane_rad(),
+            morphology: Some(m.clone()),
         }
     }
-}
-
-/// Length of the body along its long axis, m.
-fn body_length(m: &ModelInsect) -> f64 {
-    let parts = [m.head, m.thorax, m.abdomen];
-    let front = parts
-        .iter()
-        .map(|e| e.centre_body_m[0] + e.semi_axes_m[0])
-        .fold(f64::MIN, f64::max);
-    let back = parts
-        .iter()
-        .map(|e| e.centre_body_m[0] - e.semi_axes_m[0])
-        .fold(f64::MAX, f64::min);
-    front - back
-}
-
-/// Largest cross-section radius of the body, m.
-fn body_radius(m: &ModelInsect) -> f64 {
-    [m.head, m.thorax, m.abdomen]
-        .iter()
-        .map(|e| e.semi_axes_m[1].max(e.semi_axes_m[2]))
-        .fold(0.0, f64::max)
 }
 
 /// One digitized frame.
@@ -115,17 +96,17 @@ pub fn search_centre(cams: &[Camera], masks: &[Mask]) -> Option<Vector3<f64>> {
     triangulate(&rays)
 }
 
-/// Digitizes one frame, given the body long axis expected there (if known).
+/// Digitizes one frame, given the body (origin, long axis) expected there (if known).
 pub fn digitize_frame(
     cams: &[Camera],
     masks: &[Mask],
     p: &DigitizeParams,
     frame: usize,
     t_s: f64,
-    prior_axis: Option<Vector3<f64>>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> Result<AngleRecord, DigitizeError> {
     let hull = carve_frame(cams, masks, p, frame)?;
-    angles_from_hull(&hull, p, frame, t_s, prior_axis)
+    angles_from_hull(cams, masks, &hull, p, frame, t_s, prior).map(|r| r.0)
 }
 
 /// Carves one frame's hull around its triangulated silhouette centroid.
@@ -142,22 +123,25 @@ pub fn carve_frame(
     carve(cams, masks, &centre, &p.carve)
 }
 
-/// Segmentation, wing fits and angles of one carved frame.
+/// Segmentation, wing fits and angles of one carved frame, with each wing's candidates.
 pub fn angles_from_hull(
+    cams: &[Camera],
+    masks: &[Mask],
     hull: &Hull,
     p: &DigitizeParams,
     frame: usize,
     t_s: f64,
-    prior_axis: Option<Vector3<f64>>,
-) -> Result<AngleRecord, DigitizeError> {
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> Result<(AngleRecord, [Candidates; 2]), DigitizeError> {
     let fail = |reason: String| DigitizeError::Frame { frame, reason };
-    let seg = segment(hull, &p.segment, None, prior_axis, frame)?;
+    let seg = segment(hull, &p.segment, None, prior, frame)?;
     let b = seg.body_frame;
     let sp = stroke_plane_frame(&b, p.body_to_stroke_plane_rad);
     let mut wings = [WingAngles::default(); 2];
+    let mut cands: [Candidates; 2] = [Vec::new(), Vec::new()];
     for (k, side) in Side::BOTH.iter().enumerate() {
         let h = p.hinge_body_m;
-        let hinge = seg.body_centroid_m + b * Vector3::new(h[0], side.sign() * h[1], h[2]);
+        let hinge = seg.body_origin_m + b * Vector3::new(h[0], side.sign() * h[1], h[2]);
         let fit = fit_wing(
             &seg.wings[k],
             &hinge,
@@ -168,36 +152,131 @@ pub fn angles_from_hull(
         let s = sp.transpose() * fit.span;
         let n = sp.transpose() * fit.normal;
         wings[k] = angles_from_axes(*side, &s, &n);
+        cands[k] = vec![(wings[k], 0.0)];
+        if let Some(m) = &p.morphology {
+            let chord = m.chord_table();
+            let prob = crate::wing_fit::refine::PlateProblem {
+                cams,
+                masks,
+                stroke_plane: sp,
+                hinge_m: hinge,
+                side: *side,
+                chord: &chord,
+                wing_length_m: m.wing_length_m,
+                r_min_frac: p.outboard_min_m / m.wing_length_m,
+                step_m: hull.voxel_m,
+            };
+            cands[k] = prob.refine(&seg.wings[k], wings[k]);
+            wings[k] = cands[k][0].0;
+        }
     }
-    Ok(AngleRecord { frame, t_s, wings })
+    Ok((AngleRecord { frame, t_s, wings }, cands))
 }
 
-/// Body long axis per frame from the frames around it: the sign-aligned mean of the
-/// unconstrained per-frame axes within `half_window` frames whose body group is at least as
-/// elongated as the window's median (those are the frames where the wings are clear of
-/// the body).
-fn smoothed_axes(
-    first: &[Option<(Vector3<f64>, f64)>],
+/// Candidate angles of one wing with their silhouette scores, best first.
+pub type Candidates = Vec<(WingAngles, f64)>;
+
+/// Picks one candidate per frame so that the angle history is as continuous as possible
+/// (least total absolute change in rad, pitch modulo 180 deg) plus 10 rad per unit of
+/// score given up against the frame's best, among candidates scoring within `tolerance`
+/// of it: a Viterbi pass over consecutive frames.
+pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAngles> {
+    let adm: Vec<Vec<(WingAngles, f64)>> = cands
+        .iter()
+        .map(|c| {
+            let best = c.first().map(|x| x.1).unwrap_or(0.0);
+            c.iter()
+                .filter(|x| x.1 >= best - tolerance)
+                .map(|x| (x.0, 10.0 * (best - x.1)))
+                .collect()
+        })
+        .collect();
+    let dist = |a: &(WingAngles, f64), b: &(WingAngles, f64)| {
+        let (a, b) = (&a.0, &b.0);
+        (a.stroke_rad - b.stroke_rad).abs()
+            + (a.deviation_rad - b.deviation_rad).abs()
+            + wrap_half_turn(a.pitch_rad - b.pitch_rad).abs()
+    };
+    let mut cost: Vec<Vec<f64>> = Vec::with_capacity(adm.len());
+    let mut back: Vec<Vec<usize>> = Vec::with_capacity(adm.len());
+    for (i, a) in adm.iter().enumerate() {
+        if i == 0 {
+            cost.push(a.iter().map(|x| x.1).collect());
+            back.push(vec![0; a.len()]);
+            continue;
+        }
+        let (mut c, mut b) = (Vec::new(), Vec::new());
+        for x in a {
+            let (j, v) = adm[i - 1]
+                .iter()
+                .enumerate()
+                .map(|(j, y)| (j, cost[i - 1][j] + dist(x, y) + x.1))
+                .min_by(|p, q| p.1.total_cmp(&q.1))
+                .unwrap_or((0, 0.0));
+            c.push(v);
+            b.push(j);
+        }
+        cost.push(c);
+        back.push(b);
+    }
+    let mut out = vec![WingAngles::default(); adm.len()];
+    let Some(last) = cost.last() else {
+        return out;
+    };
+    let mut k = last
+        .iter()
+        .enumerate()
+        .min_by(|p, q| p.1.total_cmp(q.1))
+        .map(|(k, _)| k)
+        .unwrap_or(0);
+    for i in (0..adm.len()).rev() {
+        out[i] = adm[i][k].0;
+        k = back[i][k];
+    }
+    out
+}
+
+/// One frame's unconstrained body estimate: origin, long axis, template fill.
+type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
+
+/// Body (origin, long axis) per frame from the frames around it. Within `half_window`
+/// frames, the frames whose template is wholly filled (fill at least the window's best less
+/// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
+/// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
+/// wingbeat), evaluated at the frame.
+fn smoothed_poses(
+    first: &[Option<BodyEstimate>],
     half_window: usize,
-) -> Vec<Option<Vector3<f64>>> {
+) -> Vec<Option<(Vector3<f64>, Vector3<f64>)>> {
     (0..first.len())
         .map(|i| {
             let lo = i.saturating_sub(half_window);
             let hi = (i + half_window + 1).min(first.len());
-            let win: Vec<(Vector3<f64>, f64)> = first[lo..hi].iter().flatten().copied().collect();
-            if win.is_empty() {
-                return None;
-            }
-            let mut el: Vec<f64> = win.iter().map(|w| w.1).collect();
-            el.sort_by(f64::total_cmp);
-            let med = el[el.len() / 2];
-            let good: Vec<Vector3<f64>> = win.iter().filter(|w| w.1 >= med).map(|w| w.0).collect();
-            let r = good[0];
-            let sum: Vector3<f64> = good
+            let win: Vec<(f64, Vector3<f64>, Vector3<f64>, f64)> = (lo..hi)
+                .filter_map(|k| first[k].map(|(o, a, f)| (k as f64 - i as f64, o, a, f)))
+                .collect();
+            let top = win.iter().map(|w| w.3).fold(f64::MIN, f64::max);
+            let good: Vec<_> = win.iter().filter(|w| w.3 >= top - 0.005).collect();
+            let r = good.first()?.2;
+            let axis: Vector3<f64> = good
                 .iter()
-                .map(|a| if a.dot(&r) < 0.0 { -a } else { *a })
+                .map(|w| if w.2.dot(&r) < 0.0 { -w.2 } else { w.2 })
                 .sum();
-            Some(sum.normalize())
+            let n = good.len() as f64;
+            let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
+            let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
+            let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
+            let origin = if stt > 0.0 {
+                let slope = good
+                    .iter()
+                    .map(|w| (w.1 - om) * (w.0 - tm))
+                    .sum::<Vector3<f64>>()
+                    / stt;
+                om - slope * tm
+            } else {
+                om
+            };
+            Some((origin, axis.normalize()))
         })
         .collect()
 }
@@ -229,28 +308,30 @@ where
         let lo = start.saturating_sub(half);
         let end = (start + chunk).min(n);
         let hi = (end + half).min(n);
-        let hulls: Vec<Result<Hull, DigitizeError>> = (lo..hi)
+        let hulls: Vec<Result<(Vec<Mask>, Hull), DigitizeError>> = (lo..hi)
             .into_par_iter()
-            .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i)))
+            .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h))))
             .collect();
-        let first: Vec<Option<(Vector3<f64>, f64)>> = hulls
+        let first: Vec<Option<BodyEstimate>> = hulls
             .par_iter()
             .enumerate()
             .map(|(k, h)| {
-                let h = h.as_ref().ok()?;
+                let (_, h) = h.as_ref().ok()?;
                 let s = segment(h, &p.segment, None, None, lo + k).ok()?;
-                Some((s.body_frame.column(0).into(), s.body_elongation))
+                Some((s.body_origin_m, s.body_frame.column(0).into(), s.body_fill))
             })
             .collect();
-        let prior = smoothed_axes(&first, half);
+        let prior = smoothed_poses(&first, half);
         let fwd_hint = Vector3::from(p.segment.forward_hint);
-        let res: Vec<Result<AngleRecord, DigitizeError>> = (start..end)
+        let res: Vec<Result<(AngleRecord, [Candidates; 2]), DigitizeError>> = (start..end)
             .into_par_iter()
             .map(|i| {
                 let k = i - lo;
-                let axis = prior[k].map(|a| if a.dot(&fwd_hint) < 0.0 { -a } else { a });
+                let pose = prior[k].map(|(o, a)| (o, if a.dot(&fwd_hint) < 0.0 { -a } else { a }));
                 let r = match &hulls[k] {
-                    Ok(h) => angles_from_hull(h, p, i, i as f64 / frame_rate_hz, axis),
+                    Ok((m, h)) => {
+                        angles_from_hull(cams, m, h, p, i, i as f64 / frame_rate_hz, pose)
+                    }
                     Err(e) => Err(DigitizeError::Frame {
                         frame: i,
                         reason: e.to_string(),
@@ -268,7 +349,22 @@ where
         }
         start = end;
     }
-    (ok, bad)
+    // Mirror-image ambiguities resolved by continuity through runs of consecutive frames.
+    let mut i = 0;
+    while i < ok.len() {
+        let mut j = i + 1;
+        while j < ok.len() && ok[j].0.frame == ok[j - 1].0.frame + 1 {
+            j += 1;
+        }
+        for k in 0..2 {
+            let c: Vec<Candidates> = ok[i..j].iter().map(|r| r.1[k].clone()).collect();
+            for (r, a) in ok[i..j].iter_mut().zip(resolve_by_continuity(&c, 0.05)) {
+                r.0.wings[k] = a;
+            }
+        }
+        i = j;
+    }
+    (ok.into_iter().map(|r| r.0).collect(), bad)
 }
 
 const COLUMNS: [&str; 8] = [

@@ -13,9 +13,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::DigitizeError;
 use crate::carve::Hull;
+use crate::synth::Ellipsoid;
 
 /// Segmentation settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SegmentParams {
     /// Erosion passes (6-neighbour) that remove the wings but not the body.
     pub erosion_voxels: usize,
@@ -29,10 +30,8 @@ pub struct SegmentParams {
     pub right_hint: [f64; 3],
     /// Seed distance of the wing groups from the body centroid, m.
     pub wing_seed_distance_m: f64,
-    /// Half-length of the capsule that holds the body, m.
-    pub body_half_length_m: f64,
-    /// Radius of that capsule, m.
-    pub body_radius_m: f64,
+    /// Body shape (head, thorax, abdomen) in body axes: the template fitted to the hull.
+    pub body_ellipsoids: Vec<Ellipsoid>,
 }
 
 /// Body and wing groups of one frame.
@@ -42,13 +41,15 @@ pub struct Segmentation {
     pub body: Vec<Vector3<f64>>,
     /// Wing voxel centres (right, left), m.
     pub wings: [Vec<Vector3<f64>>; 2],
-    /// Body centroid, m.
+    /// Body centroid (mean of the body voxels), m.
     pub body_centroid_m: Vector3<f64>,
+    /// Origin of the fitted body template (the body-axes origin the hinge is given in), m.
+    pub body_origin_m: Vector3<f64>,
     /// Body frame (columns forward, right, down).
     pub body_frame: Matrix3<f64>,
-    /// Elongation of the body group, largest over middle principal variance: high when
-    /// the group is the body alone.
-    pub body_elongation: f64,
+    /// Fraction of the body template the hull fills at the fitted pose (1 = the body is
+    /// wholly inside the hull, as it must be).
+    pub body_fill: f64,
 }
 
 /// Dense occupancy over the hull's bounding box.
@@ -153,143 +154,205 @@ fn largest_component(set: &[[i32; 3]]) -> Vec<[i32; 3]> {
     best
 }
 
-/// Fraction of the inscribed body capsule (radius 0.8 of the body radius) that the hull
-/// fills, for a capsule centred at `g` along `d`, sampled every two voxels.
-fn capsule_fill(
-    hull: &Hull,
-    grid: &Grid,
-    p: &SegmentParams,
-    g: &Vector3<f64>,
-    d: &Vector3<f64>,
-) -> f64 {
-    let h = hull.voxel_m;
-    let step = 2.0 * h;
-    let rho = 0.8 * p.body_radius_m / 1.15;
-    let e1 = d
-        .cross(&if d.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        })
-        .normalize();
-    let e2 = d.cross(&e1);
-    let (mut n, mut hit) = (0usize, 0usize);
-    let nt = (p.body_half_length_m / step).ceil() as i32;
-    let nr = (rho / step).ceil() as i32;
-    for it in -nt..=nt {
-        for ia in -nr..=nr {
-            for ib in -nr..=nr {
-                let (a, b) = (ia as f64 * step, ib as f64 * step);
-                if a * a + b * b > rho * rho {
-                    continue;
+/// Points filling the body template shrunk to 85 % (so that voxelisation of the true body
+/// still fills it), every two voxels, in body axes.
+fn template_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
+    scaled_points(ells, step, 0.85)
+}
+
+/// Points of a shell just outside the body (between 1.25 and 1.6 times each ellipsoid,
+/// outside every ellipsoid grown 1.25 times), every two voxels, in body axes.
+fn shell_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
+    scaled_points(ells, step, 1.6)
+        .into_iter()
+        .filter(|q| !in_body(ells, q, 1.25, 0.0))
+        .collect()
+}
+
+fn scaled_points(ells: &[Ellipsoid], step: f64, scale: f64) -> Vec<Vector3<f64>> {
+    let mut pts = Vec::new();
+    for e in ells {
+        let c = Vector3::from(e.centre_body_m);
+        let a = Vector3::from(e.semi_axes_m) * scale;
+        let n: [i32; 3] = std::array::from_fn(|k| (a[k] / step).ceil() as i32);
+        for i in -n[0]..=n[0] {
+            for j in -n[1]..=n[1] {
+                for k in -n[2]..=n[2] {
+                    let d = Vector3::new(i as f64, j as f64, k as f64) * step;
+                    if d.component_div(&a).norm_squared() <= 1.0 {
+                        pts.push(c + d);
+                    }
                 }
-                let x = g + d * (it as f64 * step) + e1 * a + e2 * b;
-                let v = (x - hull.origin_m) / h;
-                let idx = [v.x.floor() as i32, v.y.floor() as i32, v.z.floor() as i32];
-                n += 1;
-                hit += usize::from(grid.get(&idx));
             }
         }
     }
-    hit as f64 / n.max(1) as f64
+    pts
 }
 
-/// Body pose as the capsule (the model's body length and girth) the hull fills best:
-/// a search over directions on a hemisphere (or around `prior_axis`), then coordinate
-/// descent on direction and centre. A model-based replacement for principal axes, which
-/// the wings' hulls bias near stroke reversal.
-fn fit_body_capsule(
+/// Body frame with long axis `d` and roll fixed by `right_hint`.
+fn frame_from_axis(d: &Vector3<f64>, right_hint: &Vector3<f64>) -> Matrix3<f64> {
+    let r = right_hint - d * d.dot(right_hint);
+    let r = if r.norm() > 1e-9 {
+        r.normalize()
+    } else {
+        d.cross(&Vector3::z()).normalize()
+    };
+    Matrix3::from_columns(&[*d, r, d.cross(&r)])
+}
+
+/// Fraction of template points that fall on hull voxels for the body at `g` along `d`.
+fn template_fill(
+    hull: &Hull,
+    grid: &Grid,
+    tpl: &[Vector3<f64>],
+    g: &Vector3<f64>,
+    b: &Matrix3<f64>,
+) -> f64 {
+    let h = hull.voxel_m;
+    let hit = tpl
+        .iter()
+        .filter(|q| {
+            let v = (g + b * *q - hull.origin_m) / h;
+            grid.get(&[v.x.floor() as i32, v.y.floor() as i32, v.z.floor() as i32])
+        })
+        .count();
+    hit as f64 / tpl.len().max(1) as f64
+}
+
+/// Body pose as the placement of the body template (the model's head, thorax and abdomen)
+/// that the hull fills best while leaving a shell just outside it emptiest: score = fill of
+/// the (shrunk) template - 0.5 fill of the shell. A search over long-axis directions on a
+/// hemisphere (or the prior axis), then coordinate descent on direction and origin.
+/// Principal axes of a body group are biased by the wings' hulls near stroke reversal; a
+/// solid body must lie wholly inside the hull, and the shell term picks, among the poses
+/// that do, the one the hull fits most tightly.
+fn fit_body_template(
     hull: &Hull,
     grid: &Grid,
     p: &SegmentParams,
     start: Vector3<f64>,
-    prior_axis: Option<Vector3<f64>>,
-    fwd_hint: &Vector3<f64>,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let score = |g: &Vector3<f64>, d: &Vector3<f64>| capsule_fill(hull, grid, p, g, d);
-    let mut g = start;
-    let mut best_d = match prior_axis {
-        Some(a) => a.normalize(),
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> (Vector3<f64>, Matrix3<f64>, f64) {
+    let prior_axis = prior.map(|p| p.1);
+    let fwd_hint = Vector3::from(p.forward_hint).normalize();
+    let right_hint = Vector3::from(p.right_hint);
+    let h = hull.voxel_m;
+    let tpl = template_points(&p.body_ellipsoids, 3.0 * h);
+    let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
+    let shell = shell_points(&p.body_ellipsoids, 3.0 * h);
+    let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
+    let score = |g: &Vector3<f64>, d: &Vector3<f64>| {
+        let b = frame_from_axis(d, &right_hint);
+        template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+    };
+    // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
+    // coarse template; the origin matters because the centroid is pulled by the wings.
+    let dirs: Vec<Vector3<f64>> = match prior_axis {
+        Some(a) => vec![a.normalize()],
         None => {
-            // Fibonacci hemisphere of 300 directions
             let n = 600;
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-            let mut best = (f64::MIN, Vector3::x());
-            for i in 0..n {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-                let r = (1.0 - z * z).sqrt();
-                let d = Vector3::new(
-                    r * (golden * i as f64).cos(),
-                    r * (golden * i as f64).sin(),
-                    z,
-                );
-                if d.dot(fwd_hint) < 0.0 {
-                    continue;
-                }
-                let s = score(&g, &d);
-                if s > best.0 {
-                    best = (s, d);
-                }
-            }
-            best.1
+            (0..n)
+                .map(|i| {
+                    let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let t = golden * i as f64;
+                    Vector3::new(r * t.cos(), r * t.sin(), z)
+                })
+                .filter(|d| d.dot(&fwd_hint) >= 0.0)
+                .collect()
         }
     };
-    let mut best = score(&g, &best_d);
-    let h = hull.voxel_m;
-    for &(ang, mv) in &[
-        (0.06, 4.0 * h),
-        (0.03, 2.0 * h),
-        (0.015, h),
-        (0.0075, 0.5 * h),
-    ] {
-        for _ in 0..6 {
-            let mut improved = false;
-            let e1 = best_d
-                .cross(&if best_d.x.abs() < 0.9 {
-                    Vector3::x()
-                } else {
-                    Vector3::y()
-                })
-                .normalize();
-            let e2 = best_d.cross(&e1);
-            if prior_axis.is_none() {
-                for e in [e1, -e1, e2, -e2] {
-                    let d = (best_d + e * ang).normalize();
-                    let s = score(&g, &d);
-                    if s > best {
-                        best = s;
-                        best_d = d;
-                        improved = true;
-                    }
+    let reach = p
+        .body_ellipsoids
+        .iter()
+        .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
+        .fold(f64::MAX, f64::min)
+        .max(2.0 * h);
+    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
+    for d in &dirs {
+        let b = frame_from_axis(d, &right_hint);
+        let base = match prior {
+            Some((o, _)) => o,
+            None => start - b * tpl_mean,
+        };
+        for i in -1..=1 {
+            for j in -1..=1 {
+                for k in -1..=1 {
+                    let g = base + Vector3::new(i as f64, j as f64, k as f64) * reach;
+                    cands.push((template_fill(hull, grid, &coarse, &g, &b), g, *d));
                 }
-            }
-            for e in [
-                Vector3::x(),
-                -Vector3::x(),
-                Vector3::y(),
-                -Vector3::y(),
-                Vector3::z(),
-                -Vector3::z(),
-                best_d,
-                -best_d,
-            ] {
-                let gg = g + e * mv;
-                let s = score(&gg, &best_d);
-                if s > best {
-                    best = s;
-                    g = gg;
-                    improved = true;
-                }
-            }
-            if !improved {
-                break;
             }
         }
     }
-    if best_d.dot(fwd_hint) < 0.0 {
-        best_d = -best_d;
+    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+    cands.truncate(3);
+    // Stage 2: coordinate descent from the best few, full template and shell.
+    let mut best_all = (f64::MIN, start, fwd_hint);
+    for (_, g0, d0) in cands {
+        let (mut g, mut best_d) = (g0, d0);
+        let mut best = score(&g, &best_d);
+        for &(ang, mv) in &[
+            (0.08, 6.0 * h),
+            (0.04, 3.0 * h),
+            (0.02, 1.5 * h),
+            (0.01, 0.75 * h),
+            (0.005, 0.4 * h),
+        ] {
+            for _ in 0..10 {
+                let mut improved = false;
+                let b = frame_from_axis(&best_d, &right_hint);
+                if prior_axis.is_none() {
+                    for e in [
+                        b.column(1).into_owned(),
+                        -b.column(1),
+                        b.column(2).into_owned(),
+                        -b.column(2),
+                    ] {
+                        let d = (best_d + e * ang).normalize();
+                        let s = score(&g, &d);
+                        if s > best {
+                            best = s;
+                            best_d = d;
+                            improved = true;
+                        }
+                    }
+                }
+                for k in 0..3 {
+                    for sgn in [1.0, -1.0] {
+                        let gg = g + b.column(k) * (sgn * mv);
+                        let s = score(&gg, &best_d);
+                        if s > best {
+                            best = s;
+                            g = gg;
+                            improved = true;
+                        }
+                    }
+                }
+                if !improved {
+                    break;
+                }
+            }
+        }
+        if best > best_all.0 {
+            best_all = (best, g, best_d);
+        }
     }
-    (g, best_d)
+    let (_, g, best_d) = best_all;
+    let b = frame_from_axis(&best_d, &right_hint);
+    (g, b, template_fill(hull, grid, &tpl, &g, &b))
+}
+
+/// Is body-axes point `q` inside one of the ellipsoids grown by `grow` (a factor) plus
+/// `pad_m`?
+fn in_body(ells: &[Ellipsoid], q: &Vector3<f64>, grow: f64, pad_m: f64) -> bool {
+    ells.iter().any(|e| {
+        let a = Vector3::from(e.semi_axes_m) * grow + Vector3::repeat(pad_m);
+        (q - Vector3::from(e.centre_body_m))
+            .component_div(&a)
+            .norm_squared()
+            <= 1.0
+    })
 }
 
 /// Mean and covariance of points.
@@ -318,15 +381,15 @@ pub fn principal_axes(c: &Matrix3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
 /// Splits the hull of frame `frame` into body and wings. `prior_wings` are the previous
 /// frame's wing centroids (right, left), if any.
 ///
-/// `prior_axis`, the body long axis expected from neighbouring frames, fixes the capsule's
-/// direction: near stroke reversal the wings' hulls can outweigh the body, and a body cannot
-/// turn appreciably within a frame (1/7002 s), so the axis is then taken from the prior and
-/// only the centroid is refined.
+/// `prior`, the body (origin, long axis) expected from neighbouring frames, fixes the
+/// template's direction and seeds its origin: near stroke reversal the wings' hulls can
+/// hide where the body is, and a body cannot turn appreciably within a frame (1/7002 s),
+/// so the axis is then taken from the prior and only the origin is refined.
 pub fn segment(
     hull: &Hull,
     p: &SegmentParams,
     prior_wings: Option<[Vector3<f64>; 2]>,
-    prior_axis: Option<Vector3<f64>>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
     frame: usize,
 ) -> Result<Segmentation, DigitizeError> {
     let fail = |reason: String| DigitizeError::Frame { frame, reason };
@@ -380,32 +443,33 @@ pub fn segment(
         .filter(|v| body_grid.get(v))
         .map(|v| hull.centre(v))
         .collect();
-    let fwd_hint = Vector3::from(p.forward_hint);
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
     let (core_centre, _) = mean_cov(&body);
-    let (g0, fwd) = fit_body_capsule(hull, &hull_grid, p, core_centre, prior_axis, &fwd_hint);
-    let in_body: Vec<bool> = all
+    let (body_origin, bframe, body_fill) =
+        fit_body_template(hull, &hull_grid, p, core_centre, prior);
+    let fwd: Vector3<f64> = bframe.column(0).into();
+    let inside: Vec<bool> = all
         .iter()
         .map(|x| {
-            let d = x - g0;
-            let t = d
-                .dot(&fwd)
-                .clamp(-p.body_half_length_m, p.body_half_length_m);
-            (d - fwd * t).norm() <= p.body_radius_m
+            in_body(
+                &p.body_ellipsoids,
+                &(bframe.transpose() * (x - body_origin)),
+                1.1,
+                hull.voxel_m,
+            )
         })
         .collect();
     let body: Vec<Vector3<f64>> = all
         .iter()
-        .zip(&in_body)
+        .zip(&inside)
         .filter(|(_, f)| **f)
         .map(|(x, _)| *x)
         .collect();
     if body.len() < 4 {
-        return Err(fail("the body capsule holds no voxels".into()));
+        return Err(fail("the fitted body template holds no voxels".into()));
     }
-    let (_, cov) = mean_cov(&body);
-    let (_, lam) = principal_axes(&cov);
-    let body_elongation = lam[0] / lam[1].max(f64::MIN_POSITIVE);
+    let in_body = inside;
+    let (g0, _) = mean_cov(&body);
     let rest: Vec<Vector3<f64>> = all
         .iter()
         .zip(&in_body)
@@ -420,7 +484,7 @@ pub fn segment(
     let r0 = r0.normalize();
     let cand: Vec<Vector3<f64>> = rest
         .into_iter()
-        .filter(|x| (x - g0).norm() > p.body_exclusion_radius_m)
+        .filter(|x| (x - body_origin).norm() > p.body_exclusion_radius_m)
         .collect();
     // Two-means, seeded from the previous frame or either side of the body.
     let mut cent = prior_wings.unwrap_or([
@@ -481,7 +545,8 @@ pub fn segment(
         body,
         wings,
         body_centroid_m: g0,
+        body_origin_m: body_origin,
         body_frame: Matrix3::from_columns(&[fwd, right, down]),
-        body_elongation,
+        body_fill,
     })
 }

@@ -153,3 +153,236 @@ mod tests {
         assert!(f.span.dot(&s) > 0.999);
     }
 }
+
+/// Refinement of a wing's angles by silhouette consistency.
+///
+/// The visual hull of a thin wing seen by three orthogonal cameras is a thick slab at most
+/// stroke angles (its cross-section is the box that bounds the chord), so a plane fitted to
+/// hull voxels is biased towards the cameras' axes, mostly in pitch. The wing itself is a
+/// thin plate of known planform: among plates hinged at the hinge, the right one projects
+/// inside every silhouette and covers the silhouette pixels of the wing's voxels. This
+/// searches stroke, deviation and pitch (coarse pitch scan over the half turn, then
+/// coordinate descent on all three) for the best `coverage + inside` score, where
+/// `coverage` is the fraction of the wing's silhouette pixels hit by the projected plate
+/// and `inside` the fraction of plate samples that fall on silhouette in every view.
+/// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
+pub mod refine {
+    use nalgebra::{Matrix3, Vector3};
+
+    use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
+    use crate::camera::Camera;
+    use crate::silhouette::Mask;
+    use crate::synth::ChordTable;
+
+    /// The plate model and what it is compared with.
+    pub struct PlateProblem<'a> {
+        /// Cameras.
+        pub cams: &'a [Camera],
+        /// Silhouettes, one per camera.
+        pub masks: &'a [Mask],
+        /// Stroke-plane frame in world (columns).
+        pub stroke_plane: Matrix3<f64>,
+        /// Hinge position, m.
+        pub hinge_m: Vector3<f64>,
+        /// Which wing.
+        pub side: Side,
+        /// Chord profile.
+        pub chord: &'a ChordTable,
+        /// Wing length, m.
+        pub wing_length_m: f64,
+        /// Only the plate beyond this span fraction is compared (the root merges with the body).
+        pub r_min_frac: f64,
+        /// Sample spacing on the plate, m (about a pixel footprint).
+        pub step_m: f64,
+    }
+
+    struct Local {
+        c0: i64,
+        r0: i64,
+        w: i64,
+        h: i64,
+        target: Vec<bool>,
+        n_target: usize,
+        hit: Vec<u32>,
+    }
+
+    impl PlateProblem<'_> {
+        fn plate(&self) -> Vec<(f64, f64)> {
+            let mut pts = Vec::new();
+            let r = self.wing_length_m;
+            let cmax = self.chord.max_m();
+            let nx = ((r * (1.0 - self.r_min_frac)) / self.step_m).ceil() as usize;
+            let ny = (cmax / self.step_m).ceil() as usize;
+            for i in 0..=nx {
+                let xi = r * self.r_min_frac + i as f64 * self.step_m;
+                let c = self.chord.chord_m(xi / r);
+                for j in 0..=ny {
+                    let eta = -0.5 * cmax + j as f64 * self.step_m;
+                    if eta.abs() <= 0.5 * c {
+                        pts.push((xi, eta));
+                    }
+                }
+            }
+            pts
+        }
+
+        /// Refines `init` against the silhouette pixels of `wing_voxels`. Returns up to two
+        /// candidates (angles, score), best first: the two best-separated peaks of the
+        /// pitch scan, each refined. Three orthogonal views can leave a plate and its
+        /// mirror image about a camera axis almost equally consistent; the caller picks
+        /// between them by continuity in time.
+        pub fn refine(
+            &self,
+            wing_voxels: &[Vector3<f64>],
+            init: WingAngles,
+        ) -> Vec<(WingAngles, f64)> {
+            let r_min = self.r_min_frac * self.wing_length_m;
+            let outboard: Vec<&Vector3<f64>> = wing_voxels
+                .iter()
+                .filter(|v| (*v - self.hinge_m).norm() >= r_min)
+                .collect();
+            if outboard.is_empty() {
+                return vec![(init, 0.0)];
+            }
+            let mut locals: Vec<Local> = self
+                .cams
+                .iter()
+                .map(|cam| {
+                    let px: Vec<(i64, i64)> = outboard
+                        .iter()
+                        .filter_map(|v| cam.project(v).and_then(|uv| cam.pixel_index(&uv)))
+                        .map(|(c, r)| (c as i64, r as i64))
+                        .collect();
+                    let pad = 40;
+                    let c0 = px.iter().map(|p| p.0).min().unwrap_or(0) - pad;
+                    let r0 = px.iter().map(|p| p.1).min().unwrap_or(0) - pad;
+                    let c1 = px.iter().map(|p| p.0).max().unwrap_or(0) + pad;
+                    let r1 = px.iter().map(|p| p.1).max().unwrap_or(0) + pad;
+                    let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
+                    let mut target = vec![false; (w * h) as usize];
+                    for (c, r) in &px {
+                        target[((r - r0) * w + (c - c0)) as usize] = true;
+                    }
+                    let n_target = target.iter().filter(|b| **b).count();
+                    Local {
+                        c0,
+                        r0,
+                        w,
+                        h,
+                        target,
+                        n_target,
+                        hit: vec![0; (w * h) as usize],
+                    }
+                })
+                .collect();
+            let plate = self.plate();
+            let mut stamp = 0u32;
+            let mut score = |a: &WingAngles| -> f64 {
+                stamp += 1;
+                let [c, s, _] = wing_axes(self.side, a);
+                let (c, s) = (self.stroke_plane * c, self.stroke_plane * s);
+                let mut inside = 0usize;
+                let mut covered = vec![0usize; locals.len()];
+                for (xi, eta) in &plate {
+                    let x = self.hinge_m + s * *xi + c * *eta;
+                    let mut all_in = true;
+                    for (k, (cam, loc)) in self.cams.iter().zip(locals.iter_mut()).enumerate() {
+                        let Some((col, row)) = cam.project(&x).and_then(|uv| cam.pixel_index(&uv))
+                        else {
+                            all_in = false;
+                            continue;
+                        };
+                        all_in &= self.masks[k].get(col as i64, row as i64);
+                        let (lc, lr) = (col as i64 - loc.c0, row as i64 - loc.r0);
+                        if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
+                            let i = (lr * loc.w + lc) as usize;
+                            if loc.target[i] && loc.hit[i] != stamp {
+                                loc.hit[i] = stamp;
+                                covered[k] += 1;
+                            }
+                        }
+                    }
+                    inside += usize::from(all_in);
+                }
+                let cov: f64 = covered
+                    .iter()
+                    .zip(locals.iter())
+                    .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
+                    .sum::<f64>()
+                    / locals.len() as f64;
+                cov + inside as f64 / plate.len().max(1) as f64
+            };
+            // coarse pitch scan with the hull's stroke and deviation
+            let scan: Vec<(f64, f64)> = (0..90)
+                .map(|k| {
+                    let mut a = init;
+                    a.pitch_rad = (-90.0 + 2.0 * k as f64).to_radians();
+                    (a.pitch_rad, score(&a))
+                })
+                .collect();
+            let n = scan.len();
+            let mut peaks: Vec<(f64, f64)> = (0..n)
+                .filter(|&k| {
+                    scan[k].1 >= scan[(k + n - 1) % n].1 && scan[k].1 >= scan[(k + 1) % n].1
+                })
+                .map(|k| scan[k])
+                .collect();
+            peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let mut starts: Vec<f64> = Vec::new();
+            for (pitch, _) in peaks {
+                if starts
+                    .iter()
+                    .all(|q| wrap_half_turn(q - pitch).abs() > 20f64.to_radians())
+                {
+                    starts.push(pitch);
+                }
+                if starts.len() == 2 {
+                    break;
+                }
+            }
+            let mut out: Vec<(WingAngles, f64)> = starts
+                .into_iter()
+                .map(|pitch| {
+                    let mut best = init;
+                    best.pitch_rad = pitch;
+                    let mut best_s = score(&best);
+                    for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
+                        let st = step_deg.to_radians();
+                        for _ in 0..12 {
+                            let mut improved = false;
+                            for (k, sgn) in [
+                                (0, 1.0),
+                                (0, -1.0),
+                                (1, 1.0),
+                                (1, -1.0),
+                                (2, 1.0),
+                                (2, -1.0),
+                            ] {
+                                let mut a = best;
+                                match k {
+                                    0 => a.stroke_rad += sgn * st,
+                                    1 => a.deviation_rad += sgn * st,
+                                    _ => a.pitch_rad += sgn * st,
+                                }
+                                let s = score(&a);
+                                if s > best_s {
+                                    best_s = s;
+                                    best = a;
+                                    improved = true;
+                                }
+                            }
+                            if !improved {
+                                break;
+                            }
+                        }
+                    }
+                    best.pitch_rad = wrap_half_turn(best.pitch_rad);
+                    (best, best_s)
+                })
+                .collect();
+            out.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let _ = &mut locals;
+            out
+        }
+    }
+}

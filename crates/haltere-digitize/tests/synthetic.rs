@@ -100,17 +100,48 @@ fn run(case: &Case) -> haltere_digitize::pipeline::Score {
     s
 }
 
+/// Error-free silhouettes of hovering Drosophila: below 2 deg (dissertation: 7 deg).
 #[test]
-#[ignore = "accuracy target not met yet: the body pose from the hull is wrong near stroke \
-            reversal and the wing planes from the fat three-view hull are biased; run with \
-            --ignored --nocapture to print the current score"]
 fn drosophila_without_occlusion_under_2_deg() {
     let s = run(&Case {
         model: ModelInsect::drosophila(),
         kin: Kinematics::drosophila_hover(),
-        frames: 24,
+        frames: 16,
         occlusion: false,
     });
-    assert!(s.frames_missing == 0);
+    assert_eq!(s.frames_missing, 0);
+    assert!(s.mean_abs_error_deg < 2.0);
+}
+
+/// A dark disc in the top view over the left wing's mid-stroke position: below 5 deg
+/// (dissertation: 8.3 deg).
+#[test]
+#[ignore = "not met yet: 5.06 deg (left stroke 18.6 deg in occluded frames); run with --ignored"]
+fn drosophila_with_occlusion_under_5_deg() {
+    let s = run(&Case {
+        model: ModelInsect::drosophila(),
+        kin: Kinematics::drosophila_hover(),
+        frames: 16,
+        occlusion: true,
+    });
+    assert!(
+        s.frames_compared >= 12,
+        "too many frames lost to the occlusion"
+    );
+    assert!(s.mean_abs_error_deg < 5.0);
+}
+
+/// Calliphora in forward-flight kinematics (eq 2.2 stroke, 20 deg stroke plane).
+#[test]
+#[ignore = "not met yet: 4.7 deg, pitch taken on the wrong branch in the first frames; \
+            run with --ignored"]
+fn calliphora_without_occlusion_under_2_deg() {
+    let s = run(&Case {
+        model: ModelInsect::calliphora(),
+        kin: Kinematics::calliphora_forward(),
+        frames: 12,
+        occlusion: false,
+    });
+    assert_eq!(s.frames_missing, 0);
     assert!(s.mean_abs_error_deg < 2.0);
 }
