@@ -155,7 +155,8 @@ pub struct SilhouetteParams {
     /// A pixel is foreground when it is darker than the background by more than this
     /// fraction of the background-to-darkest range.
     pub threshold_fraction: f64,
-    /// Opening passes (3x3) to remove noise.
+    /// Opening passes (3x3) to remove noise. Off by default: an opening also erases
+    /// features one or two pixels wide, which is what a wing seen edge-on is.
     pub open_passes: usize,
     /// Closing passes (3x3) to fill pinholes.
     pub close_passes: usize,
@@ -165,7 +166,7 @@ impl Default for SilhouetteParams {
     fn default() -> Self {
         Self {
             threshold_fraction: 0.5,
-            open_passes: 1,
+            open_passes: 0,
             close_passes: 1,
         }
     }
@@ -344,7 +345,11 @@ mod tests {
             height: h,
             data,
         };
-        let m = extract(&fr, &bg, &SilhouetteParams::default()).expect("same size");
+        let p = SilhouetteParams {
+            open_passes: 1,
+            ..SilhouetteParams::default()
+        };
+        let m = extract(&fr, &bg, &p).expect("same size");
         for i in 0..(w * h) as usize {
             assert_eq!(m.data[i], inside(i), "pixel {i}");
         }

@@ -361,6 +361,27 @@ pub struct Occlusion {
     pub radius_px: f64,
 }
 
+impl Occlusion {
+    /// The benchmark's occlusion case: a disc of `radius_px` in camera `camera` centred on
+    /// the left wing's point at 60 % span at mid-downstroke (a quarter beat).
+    pub fn over_left_wing(
+        model: &ModelInsect,
+        kin: &Kinematics,
+        camera: usize,
+        radius_px: f64,
+    ) -> Self {
+        let mid = kin.angles(Side::Left, 0.25 / kin.freq_hz);
+        let ps = pose(model, Vector3::zeros(), [mid, mid]);
+        let (w, h) = ps.wings[1];
+        let c = h + w.column(1) * (0.6 * model.wing_length_m);
+        Self {
+            camera,
+            centre_m: [c.x, c.y, c.z],
+            radius_px,
+        }
+    }
+}
+
 /// Imaging settings for the synthetic views.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Imaging {

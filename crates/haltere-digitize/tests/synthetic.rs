@@ -6,10 +6,7 @@
 
 use haltere_digitize::angles::Side;
 use haltere_digitize::pipeline::{AngleRecord, DigitizeParams, digitize_sequence, score};
-use haltere_digitize::synth::{
-    Kinematics, ModelInsect, Occlusion, orthogonal_rig, pose, render_masks,
-};
-use nalgebra::Vector3;
+use haltere_digitize::synth::{Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_masks};
 
 struct Case {
     model: ModelInsect,
@@ -24,18 +21,10 @@ fn run(case: &Case) -> haltere_digitize::pipeline::Score {
     let pixel_m = m.wing_length_m / 100.0;
     let cams = orthogonal_rig(pixel_m, 0.25, 1280, 800).expect("rig");
     let fps = 7002.0;
-    let occlusion = case.occlusion.then(|| {
-        // a disc in the top camera over the left wing's mid-span at mid-stroke
-        let mid = case.kin.angles(Side::Left, 0.25 / case.kin.freq_hz);
-        let ps = pose(m, Vector3::zeros(), [mid, mid]);
-        let (w, h) = ps.wings[1];
-        let c = h + w.column(1) * (0.6 * m.wing_length_m);
-        Occlusion {
-            camera: 0,
-            centre_m: [c.x, c.y, c.z],
-            radius_px: 20.0,
-        }
-    });
+    // a disc in the top camera over the left wing's mid-span at mid-stroke
+    let occlusion = case
+        .occlusion
+        .then(|| Occlusion::over_left_wing(m, &case.kin, 0, 20.0));
     let params = DigitizeParams::for_model(m, pixel_m);
     let truth: Vec<AngleRecord> = (0..case.frames)
         .map(|i| {

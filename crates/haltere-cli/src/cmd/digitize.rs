@@ -1,0 +1,344 @@
+//! `haltere digitize`: wing angles from three synchronized views; `digitize synth` renders a
+//! synthetic benchmark sequence, `digitize score` compares measured angles with the truth.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use haltere_digitize::camera::{Camera, Projection, read_dlt_csv, write_dlt_csv};
+use haltere_digitize::pipeline::{
+    AngleRecord, DigitizeParams, digitize_sequence, read_angles_csv, score, search_centre,
+    write_angles_csv,
+};
+use haltere_digitize::silhouette::{
+    Grey, Mask, SilhouetteParams, apply_roi, extract, list_frames, median_background, read_grey,
+    write_png,
+};
+use haltere_digitize::synth::{
+    Imaging, Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_frame,
+};
+
+/// Arguments of `haltere digitize`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    sub: Option<Sub>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand)]
+enum Sub {
+    /// Render a synthetic sequence (three views, calibration, ground truth) into a folder.
+    Synth(SynthArgs),
+    /// Score measured angles against ground truth.
+    Score(ScoreArgs),
+}
+
+/// Digitize a recorded sequence.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Folder with one sub-folder per camera (sorted by name), each holding the frames as
+    /// PNG or TIFF (8 or 16 bit) and optionally `background.png`.
+    #[arg(long)]
+    views: Option<PathBuf>,
+    /// DLT coefficients, DLTdv/easyWand layout: 11 rows, one column per camera.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+    /// Morphology prior (body template, wing planform): drosophila-male or calliphora.
+    #[arg(long, default_value = "drosophila-male")]
+    vehicle: String,
+    /// Voxel edge in m (default: one pixel footprint at the insect).
+    #[arg(long)]
+    voxel_m: Option<f64>,
+    /// Camera frame rate, Hz.
+    #[arg(long, default_value_t = 7002.0)]
+    frame_rate_hz: f64,
+    /// Region of interest applied to every view: col,row,width,height (pixels).
+    #[arg(long, value_delimiter = ',', num_args = 4)]
+    roi: Option<Vec<u32>>,
+    /// Output angles CSV.
+    #[arg(short = 'o', long)]
+    output: Option<PathBuf>,
+    /// Overwrite an existing output.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(clap::Args)]
+struct SynthArgs {
+    /// Model insect: drosophila-male or calliphora.
+    #[arg(long, default_value = "drosophila-male")]
+    vehicle: String,
+    /// Prescribed kinematics: drosophila-hover or calliphora-forward (default: the
+    /// vehicle's own).
+    #[arg(long)]
+    kinematics: Option<String>,
+    /// Frames to render.
+    #[arg(long, default_value_t = 24)]
+    frames: usize,
+    /// Frame rate, Hz.
+    #[arg(long, default_value_t = 7002.0)]
+    frame_rate_hz: f64,
+    /// Pixel noise sigma, grey levels.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Gaussian blur sigma, pixels.
+    #[arg(long, default_value_t = 0.0)]
+    blur_px: f64,
+    /// Add the occlusion case (a dark disc over the left wing in the top view).
+    #[arg(long)]
+    occlusion: bool,
+    /// Output folder.
+    #[arg(short = 'o', long)]
+    output: PathBuf,
+    /// Write into an existing folder, overwriting.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(clap::Args)]
+struct ScoreArgs {
+    /// Ground-truth angles CSV.
+    #[arg(long)]
+    truth: PathBuf,
+    /// Measured angles CSV.
+    #[arg(long)]
+    measured: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `haltere digitize`.
+pub fn run(args: &Args) -> Result<()> {
+    match &args.sub {
+        Some(Sub::Synth(a)) => synth(a),
+        Some(Sub::Score(a)) => score_cmd(a),
+        None => digitize(&args.run),
+    }
+}
+
+fn kinematics_for(model: &ModelInsect, name: Option<&str>) -> Result<Kinematics> {
+    Ok(match name {
+        Some("drosophila-hover") => Kinematics::drosophila_hover(),
+        Some("calliphora-forward") => Kinematics::calliphora_forward(),
+        Some(other) => {
+            bail!("unknown kinematics {other:?}; known: drosophila-hover, calliphora-forward")
+        }
+        None if model.name == "calliphora" => Kinematics::calliphora_forward(),
+        None => Kinematics::drosophila_hover(),
+    })
+}
+
+fn synth(a: &SynthArgs) -> Result<()> {
+    let model = ModelInsect::by_name(&a.vehicle)?;
+    let kin = kinematics_for(&model, a.kinematics.as_deref())?;
+    if a.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    if a.output.exists() && !a.force {
+        bail!(
+            "{} already exists; pass --force to write into it",
+            a.output.display()
+        );
+    }
+    let pixel_m = model.wing_length_m / 100.0;
+    let cams = orthogonal_rig(pixel_m, 0.25, 1280, 800)?;
+    let occlusion = a
+        .occlusion
+        .then(|| Occlusion::over_left_wing(&model, &kin, 0, 20.0));
+    let imaging = Imaging {
+        noise: a.noise,
+        blur_px: a.blur_px,
+        occlusion,
+        ..Imaging::default()
+    };
+    for k in 0..cams.len() {
+        std::fs::create_dir_all(a.output.join(format!("cam{k}")))?;
+    }
+    let bar = indicatif::ProgressBar::new(a.frames as u64);
+    let mut truth = Vec::new();
+    for i in 0..a.frames {
+        let t = i as f64 / a.frame_rate_hz;
+        let f = render_frame(&model, &kin, &cams, &imaging, t, i);
+        for (k, img) in f.images.iter().enumerate() {
+            let p = a.output.join(format!("cam{k}/frame_{i:05}.png"));
+            write_png(&p, cams[k].width_px, cams[k].height_px, img)?;
+        }
+        truth.push(AngleRecord {
+            frame: i,
+            t_s: t,
+            wings: f.truth,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for (k, cam) in cams.iter().enumerate() {
+        let bg = vec![imaging.background.round() as u8; (cam.width_px * cam.height_px) as usize];
+        write_png(
+            &a.output.join(format!("cam{k}/background.png")),
+            cam.width_px,
+            cam.height_px,
+            &bg,
+        )?;
+    }
+    let dlt: Vec<[f64; 11]> = cams
+        .iter()
+        .filter_map(|c| match c.projection {
+            Projection::Dlt(l) => Some(l),
+            _ => None,
+        })
+        .collect();
+    crate::output::write_new_file(
+        &a.output.join("calibration.csv"),
+        &write_dlt_csv(&dlt),
+        true,
+    )?;
+    crate::output::write_new_file(&a.output.join("truth.csv"), &write_angles_csv(&truth), true)?;
+    println!(
+        "wrote {} frames of {} ({} kinematics) in 3 views, calibration.csv and truth.csv to {}",
+        a.frames,
+        model.name,
+        if a.kinematics.is_some() {
+            "given"
+        } else {
+            "default"
+        },
+        a.output.display()
+    );
+    Ok(())
+}
+
+struct View {
+    frames: Vec<PathBuf>,
+    background: Grey,
+}
+
+fn load_view(dir: &Path) -> Result<View> {
+    let frames = list_frames(dir)?;
+    if frames.is_empty() {
+        bail!("{} holds no PNG or TIFF frames", dir.display());
+    }
+    let bg_path = dir.join("background.png");
+    let background = if bg_path.exists() {
+        read_grey(&bg_path)?
+    } else {
+        let all: Vec<Grey> = frames
+            .iter()
+            .map(|p| read_grey(p))
+            .collect::<Result<_, _>>()?;
+        median_background(&all)?
+    };
+    Ok(View { frames, background })
+}
+
+fn digitize(a: &RunArgs) -> Result<()> {
+    let (Some(views), Some(cal), Some(out)) = (&a.views, &a.calibration, &a.output) else {
+        bail!(
+            "haltere digitize needs --views DIR --calibration FILE -o angles.csv (or a subcommand: synth, score)"
+        );
+    };
+    if out.exists() && !a.force {
+        bail!(
+            "{} already exists; pass --force to overwrite it",
+            out.display()
+        );
+    }
+    let model = ModelInsect::by_name(&a.vehicle)?;
+    let dlt = read_dlt_csv(
+        &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
+    )?;
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(views)
+        .with_context(|| format!("reading {}", views.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    if dirs.len() != dlt.len() {
+        bail!(
+            "{} has {} camera folders but the calibration has {} cameras",
+            views.display(),
+            dirs.len(),
+            dlt.len()
+        );
+    }
+    let vs: Vec<View> = dirs.iter().map(|d| load_view(d)).collect::<Result<_>>()?;
+    let n = vs.iter().map(|v| v.frames.len()).min().unwrap_or(0);
+    if vs.iter().any(|v| v.frames.len() != n) {
+        eprintln!("warning: views differ in frame count; using the first {n} frames");
+    }
+    let cams: Vec<Camera> = dlt
+        .iter()
+        .zip(&vs)
+        .enumerate()
+        .map(|(i, (l, v))| {
+            Camera::dlt(*l, v.background.width, v.background.height)
+                .with_context(|| format!("camera {i}"))
+        })
+        .collect::<Result<_>>()?;
+    let sp = SilhouetteParams::default();
+    let roi: Option<[u32; 4]> = a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]);
+    let masks = |i: usize| -> Result<Vec<Mask>, haltere_digitize::DigitizeError> {
+        vs.iter()
+            .map(|v| {
+                let g = read_grey(&v.frames[i])?;
+                let m = extract(&g, &v.background, &sp)?;
+                Ok(match roi {
+                    Some(r) => apply_roi(&m, r),
+                    None => m,
+                })
+            })
+            .collect()
+    };
+    let voxel_m = match a.voxel_m {
+        Some(v) => v,
+        None => {
+            let m0 = masks(0)?;
+            let c = search_centre(&cams, &m0).context("no silhouette in frame 0")?;
+            cams.iter()
+                .map(|cam| cam.pixel_footprint_m(&c))
+                .fold(f64::INFINITY, f64::min)
+        }
+    };
+    let p = DigitizeParams::for_model(&model, voxel_m);
+    let bar = indicatif::ProgressBar::new(n as u64);
+    let window = (a.frame_rate_hz / 200.0).round() as usize;
+    let (records, failed) =
+        digitize_sequence(&cams, n, a.frame_rate_hz, &p, window, masks, &|| bar.inc(1));
+    bar.finish_and_clear();
+    for e in &failed {
+        eprintln!("skipped {e}");
+    }
+    crate::output::write_new_file(out, &write_angles_csv(&records), a.force)?;
+    println!(
+        "digitized {} of {n} frames ({} skipped) at {:.1} um voxels into {}",
+        records.len(),
+        failed.len(),
+        voxel_m * 1e6,
+        out.display()
+    );
+    Ok(())
+}
+
+fn score_cmd(a: &ScoreArgs) -> Result<()> {
+    let read = |p: &Path| -> Result<Vec<AngleRecord>> {
+        Ok(read_angles_csv(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        )?)
+    };
+    let s = score(&read(&a.truth)?, &read(&a.measured)?)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "mean absolute wing-angle error {:.2} deg over {} frames ({} missing)",
+            s.mean_abs_error_deg, s.frames_compared, s.frames_missing
+        );
+        for (k, v) in &s.per_angle_deg {
+            println!("  {k:<16} {v:6.2} deg");
+        }
+    }
+    Ok(())
+}
