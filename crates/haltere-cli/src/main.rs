@@ -27,6 +27,10 @@ enum Command {
     Analyze(cmd::analyze::Args),
     /// Controllability gramian measures of a choice of inputs.
     Reach(cmd::reach::Args),
+    /// Wing angles from multi-camera silhouettes; `synth` and `score` for the benchmark.
+    Digitize(cmd::digitize::Args),
+    /// Reduce digitized angles: wingbeat averaging and kinematic-program fits.
+    Kinematics(cmd::kinematics::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,6 +40,8 @@ fn main() -> std::process::ExitCode {
         Command::Linearize(args) => cmd::linearize::run(&args),
         Command::Analyze(args) => cmd::analyze::run(&args),
         Command::Reach(args) => cmd::reach::run(&args),
+        Command::Digitize(a) => cmd::digitize::run(&a),
+        Command::Kinematics(a) => cmd::kinematics::run(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,7 +1,9 @@
 //! One module per subcommand, each with `Args` and `run`.
 
 pub mod analyze;
+pub mod digitize;
 pub mod flight_args;
+pub mod kinematics;
 pub mod linearize;
 pub mod reach;
 pub mod trim;

@@ -1,0 +1,505 @@
+//! The per-frame measurement path (silhouettes -> hull -> groups -> planes -> angles), the
+//! angle records it writes, and their scoring against ground truth.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::DigitizeError;
+use crate::angles::{Side, WingAngles, angles_from_axes, stroke_plane_frame, wrap_half_turn};
+use crate::camera::{Camera, triangulate};
+use crate::carve::{CarveParams, Hull, carve};
+use crate::segment::{SegmentParams, segment};
+use crate::silhouette::Mask;
+use crate::synth::ModelInsect;
+use crate::wing_fit::fit_wing;
+
+/// Everything the measurement needs besides images and cameras.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DigitizeParams {
+    /// Carving grid and search volume.
+    pub carve: CarveParams,
+    /// Body/wing grouping.
+    pub segment: SegmentParams,
+    /// Right hinge in body axes, m (left mirrored).
+    pub hinge_body_m: [f64; 3],
+    /// Voxels nearer the hinge than this are not used in the wing plane fit, m.
+    pub outboard_min_m: f64,
+    /// Angle from the stroke plane's x axis up to the body long axis (chi - beta), rad.
+    pub body_to_stroke_plane_rad: f64,
+    /// Morphology prior (body template, wing planform), when the silhouettes should be
+    /// used to refine the wing angles (see [`crate::wing_fit::refine`]).
+    pub morphology: Option<ModelInsect>,
+}
+
+impl DigitizeParams {
+    /// Settings scaled to a model insect: search cube of half-edge 1.3 (R + body half
+    /// length); exclusion sphere reaching past the thorax; outboard voxels beyond 0.3 R from
+    /// the hinge (the root, where wing and body hulls merge, is left out); erosion by a
+    /// third of the thorax half-width.
+    pub fn for_model(m: &ModelInsect, voxel_m: f64) -> Self {
+        let body_half = [m.head, m.thorax, m.abdomen]
+            .iter()
+            .map(|e| e.centre_body_m[0].abs() + e.semi_axes_m[0])
+            .fold(0.0, f64::max);
+        let thorax_half_width = m.thorax.semi_axes_m[1].min(m.thorax.semi_axes_m[2]);
+        Self {
+            carve: CarveParams {
+                voxel_m,
+                half_extent_m: 1.15 * (m.wing_length_m + body_half),
+            },
+            segment: SegmentParams {
+                erosion_voxels: ((thorax_half_width / 3.0) / voxel_m).round().max(2.0) as usize,
+                body_exclusion_radius_m: Vector3::from(m.hinge_body_m).norm()
+                    + 0.15 * m.wing_length_m,
+                min_wing_voxels: 20,
+                forward_hint: [1.0, 0.0, 0.0],
+                right_hint: [0.0, 1.0, 0.0],
+                wing_seed_distance_m: 0.6 * m.wing_length_m,
+                body_ellipsoids: vec![m.head, m.thorax, m.abdomen],
+            },
+            hinge_body_m: m.hinge_body_m,
+            outboard_min_m: 0.3 * m.wing_length_m,
+            body_to_stroke_plane_rad: m.body_to_stroke_plane_rad(),
+            morphology: Some(m.clone()),
+        }
+    }
+}
+
+/// One digitized frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AngleRecord {
+    /// Frame index.
+    pub frame: usize,
+    /// Time, s.
+    pub t_s: f64,
+    /// Angles (right, left).
+    pub wings: [WingAngles; 2],
+}
+
+/// Where to carve: the least-squares intersection of the rays through each silhouette's
+/// centroid (each frame on its own, so frames can be processed in parallel).
+pub fn search_centre(cams: &[Camera], masks: &[Mask]) -> Option<Vector3<f64>> {
+    let rays: Vec<_> = cams
+        .iter()
+        .zip(masks)
+        .filter_map(|(c, m)| {
+            let (col, row) = m.centroid()?;
+            Some(c.ray(&nalgebra::Vector2::new(col, c.height_px as f64 - row)))
+        })
+        .collect();
+    if rays.len() < 2 {
+        return None;
+    }
+    triangulate(&rays)
+}
+
+/// Digitizes one frame, given the body (origin, long axis) expected there (if known).
+pub fn digitize_frame(
+    cams: &[Camera],
+    masks: &[Mask],
+    p: &DigitizeParams,
+    frame: usize,
+    t_s: f64,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> Result<AngleRecord, DigitizeError> {
+    let hull = carve_frame(cams, masks, p, frame)?;
+    angles_from_hull(cams, masks, &hull, p, frame, t_s, prior).map(|r| r.0)
+}
+
+/// Carves one frame's hull around its triangulated silhouette centroid.
+pub fn carve_frame(
+    cams: &[Camera],
+    masks: &[Mask],
+    p: &DigitizeParams,
+    frame: usize,
+) -> Result<Hull, DigitizeError> {
+    let centre = search_centre(cams, masks).ok_or_else(|| DigitizeError::Frame {
+        frame,
+        reason: "no silhouette in two views".into(),
+    })?;
+    carve(cams, masks, &centre, &p.carve)
+}
+
+/// Segmentation, wing fits and angles of one carved frame, with each wing's candidates.
+pub fn angles_from_hull(
+    cams: &[Camera],
+    masks: &[Mask],
+    hull: &Hull,
+    p: &DigitizeParams,
+    frame: usize,
+    t_s: f64,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> Result<(AngleRecord, [Candidates; 2]), DigitizeError> {
+    let fail = |reason: String| DigitizeError::Frame { frame, reason };
+    let seg = segment(hull, &p.segment, None, prior, frame)?;
+    let b = seg.body_frame;
+    let sp = stroke_plane_frame(&b, p.body_to_stroke_plane_rad);
+    let mut wings = [WingAngles::default(); 2];
+    let mut cands: [Candidates; 2] = [Vec::new(), Vec::new()];
+    for (k, side) in Side::BOTH.iter().enumerate() {
+        let h = p.hinge_body_m;
+        let hinge = seg.body_origin_m + b * Vector3::new(h[0], side.sign() * h[1], h[2]);
+        let fit = fit_wing(
+            &seg.wings[k],
+            &hinge,
+            p.outboard_min_m,
+            p.segment.min_wing_voxels,
+        )
+        .ok_or_else(|| fail(format!("{} wing: too few outboard voxels", side.name())))?;
+        let s = sp.transpose() * fit.span;
+        let n = sp.transpose() * fit.normal;
+        wings[k] = angles_from_axes(*side, &s, &n);
+        cands[k] = vec![(wings[k], 0.0)];
+        if let Some(m) = &p.morphology {
+            let chord = m.chord_table();
+            let prob = crate::wing_fit::refine::PlateProblem {
+                cams,
+                masks,
+                stroke_plane: sp,
+                hinge_m: hinge,
+                side: *side,
+                chord: &chord,
+                wing_length_m: m.wing_length_m,
+                r_min_frac: p.outboard_min_m / m.wing_length_m,
+                step_m: hull.voxel_m,
+            };
+            cands[k] = prob.refine(&seg.wings[k], wings[k]);
+            wings[k] = cands[k][0].0;
+        }
+    }
+    Ok((AngleRecord { frame, t_s, wings }, cands))
+}
+
+/// Candidate angles of one wing with their silhouette scores, best first.
+pub type Candidates = Vec<(WingAngles, f64)>;
+
+/// Picks one candidate per frame so that the angle history is as continuous as possible
+/// (least total absolute change in rad, pitch modulo 180 deg) plus 10 rad per unit of
+/// score given up against the frame's best, among candidates scoring within `tolerance`
+/// of it: a Viterbi pass over consecutive frames.
+pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAngles> {
+    let adm: Vec<Vec<(WingAngles, f64)>> = cands
+        .iter()
+        .map(|c| {
+            let best = c.first().map(|x| x.1).unwrap_or(0.0);
+            c.iter()
+                .filter(|x| x.1 >= best - tolerance)
+                .map(|x| (x.0, 10.0 * (best - x.1)))
+                .collect()
+        })
+        .collect();
+    let dist = |a: &(WingAngles, f64), b: &(WingAngles, f64)| {
+        let (a, b) = (&a.0, &b.0);
+        (a.stroke_rad - b.stroke_rad).abs()
+            + (a.deviation_rad - b.deviation_rad).abs()
+            + wrap_half_turn(a.pitch_rad - b.pitch_rad).abs()
+    };
+    let mut cost: Vec<Vec<f64>> = Vec::with_capacity(adm.len());
+    let mut back: Vec<Vec<usize>> = Vec::with_capacity(adm.len());
+    for (i, a) in adm.iter().enumerate() {
+        if i == 0 {
+            cost.push(a.iter().map(|x| x.1).collect());
+            back.push(vec![0; a.len()]);
+            continue;
+        }
+        let (mut c, mut b) = (Vec::new(), Vec::new());
+        for x in a {
+            let (j, v) = adm[i - 1]
+                .iter()
+                .enumerate()
+                .map(|(j, y)| (j, cost[i - 1][j] + dist(x, y) + x.1))
+                .min_by(|p, q| p.1.total_cmp(&q.1))
+                .unwrap_or((0, 0.0));
+            c.push(v);
+            b.push(j);
+        }
+        cost.push(c);
+        back.push(b);
+    }
+    let mut out = vec![WingAngles::default(); adm.len()];
+    let Some(last) = cost.last() else {
+        return out;
+    };
+    let mut k = last
+        .iter()
+        .enumerate()
+        .min_by(|p, q| p.1.total_cmp(q.1))
+        .map(|(k, _)| k)
+        .unwrap_or(0);
+    for i in (0..adm.len()).rev() {
+        out[i] = adm[i][k].0;
+        k = back[i][k];
+    }
+    out
+}
+
+/// One frame's unconstrained body estimate: origin, long axis, template fill.
+type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
+
+/// Body (origin, long axis) per frame from the frames around it. Within `half_window`
+/// frames, the frames whose template is wholly filled (fill at least the window's best less
+/// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
+/// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
+/// wingbeat), evaluated at the frame.
+fn smoothed_poses(
+    first: &[Option<BodyEstimate>],
+    half_window: usize,
+) -> Vec<Option<(Vector3<f64>, Vector3<f64>)>> {
+    (0..first.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half_window);
+            let hi = (i + half_window + 1).min(first.len());
+            let win: Vec<(f64, Vector3<f64>, Vector3<f64>, f64)> = (lo..hi)
+                .filter_map(|k| first[k].map(|(o, a, f)| (k as f64 - i as f64, o, a, f)))
+                .collect();
+            let top = win.iter().map(|w| w.3).fold(f64::MIN, f64::max);
+            let good: Vec<_> = win.iter().filter(|w| w.3 >= top - 0.005).collect();
+            let r = good.first()?.2;
+            let axis: Vector3<f64> = good
+                .iter()
+                .map(|w| if w.2.dot(&r) < 0.0 { -w.2 } else { w.2 })
+                .sum();
+            let n = good.len() as f64;
+            let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
+            let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
+            let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
+            let origin = if stt > 0.0 {
+                let slope = good
+                    .iter()
+                    .map(|w| (w.1 - om) * (w.0 - tm))
+                    .sum::<Vector3<f64>>()
+                    / stt;
+                om - slope * tm
+            } else {
+                om
+            };
+            Some((origin, axis.normalize()))
+        })
+        .collect()
+}
+
+/// Digitizes frames `0..n`, getting each frame's masks from `masks(i)`. Two passes, each
+/// parallel over frames: carving and an unconstrained body estimate, then segmentation and
+/// fits with the body axis smoothed over `body_window_frames` (about one wingbeat).
+/// Returns the records of the frames that worked and the errors of those that did not
+/// (never filled in). Frames are processed in chunks of 64 so memory stays bounded.
+pub fn digitize_sequence<F>(
+    cams: &[Camera],
+    n: usize,
+    frame_rate_hz: f64,
+    p: &DigitizeParams,
+    body_window_frames: usize,
+    masks: F,
+    progress: &(dyn Fn() + Sync),
+) -> (Vec<AngleRecord>, Vec<DigitizeError>)
+where
+    F: Fn(usize) -> Result<Vec<Mask>, DigitizeError> + Sync,
+{
+    let half = body_window_frames / 2;
+    let chunk = 64.max(2 * half + 1);
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    let mut start = 0;
+    while start < n {
+        // carve [start - half, end + half) so each kept frame sees its whole window
+        let lo = start.saturating_sub(half);
+        let end = (start + chunk).min(n);
+        let hi = (end + half).min(n);
+        let hulls: Vec<Result<(Vec<Mask>, Hull), DigitizeError>> = (lo..hi)
+            .into_par_iter()
+            .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h))))
+            .collect();
+        let first: Vec<Option<BodyEstimate>> = hulls
+            .par_iter()
+            .enumerate()
+            .map(|(k, h)| {
+                let (_, h) = h.as_ref().ok()?;
+                let s = segment(h, &p.segment, None, None, lo + k).ok()?;
+                Some((s.body_origin_m, s.body_frame.column(0).into(), s.body_fill))
+            })
+            .collect();
+        let prior = smoothed_poses(&first, half);
+        let fwd_hint = Vector3::from(p.segment.forward_hint);
+        let res: Vec<Result<(AngleRecord, [Candidates; 2]), DigitizeError>> = (start..end)
+            .into_par_iter()
+            .map(|i| {
+                let k = i - lo;
+                let pose = prior[k].map(|(o, a)| (o, if a.dot(&fwd_hint) < 0.0 { -a } else { a }));
+                let r = match &hulls[k] {
+                    Ok((m, h)) => {
+                        angles_from_hull(cams, m, h, p, i, i as f64 / frame_rate_hz, pose)
+                    }
+                    Err(e) => Err(DigitizeError::Frame {
+                        frame: i,
+                        reason: e.to_string(),
+                    }),
+                };
+                progress();
+                r
+            })
+            .collect();
+        for r in res {
+            match r {
+                Ok(a) => ok.push(a),
+                Err(e) => bad.push(e),
+            }
+        }
+        start = end;
+    }
+    // Mirror-image ambiguities resolved by continuity through runs of consecutive frames.
+    let mut i = 0;
+    while i < ok.len() {
+        let mut j = i + 1;
+        while j < ok.len() && ok[j].0.frame == ok[j - 1].0.frame + 1 {
+            j += 1;
+        }
+        for k in 0..2 {
+            let c: Vec<Candidates> = ok[i..j].iter().map(|r| r.1[k].clone()).collect();
+            for (r, a) in ok[i..j].iter_mut().zip(resolve_by_continuity(&c, 0.05)) {
+                r.0.wings[k] = a;
+            }
+        }
+        i = j;
+    }
+    (ok.into_iter().map(|r| r.0).collect(), bad)
+}
+
+const COLUMNS: [&str; 8] = [
+    "frame",
+    "t_s",
+    "right_stroke_deg",
+    "right_deviation_deg",
+    "right_pitch_deg",
+    "left_stroke_deg",
+    "left_deviation_deg",
+    "left_pitch_deg",
+];
+
+/// Writes angle records as CSV (degrees).
+pub fn write_angles_csv(records: &[AngleRecord]) -> String {
+    let mut s = COLUMNS.join(",");
+    s.push('\n');
+    for r in records {
+        let mut row = vec![r.frame.to_string(), format!("{:.9e}", r.t_s)];
+        for w in &r.wings {
+            for a in [w.stroke_rad, w.deviation_rad, w.pitch_rad] {
+                row.push(format!("{:.6}", a.to_degrees()));
+            }
+        }
+        s.push_str(&row.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// Reads angle records written by [`write_angles_csv`].
+pub fn read_angles_csv(text: &str) -> Result<Vec<AngleRecord>, DigitizeError> {
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let bad = |m: String| DigitizeError::Views(format!("angles file: {m}"));
+    let header = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let col: Vec<usize> = COLUMNS
+        .iter()
+        .map(|c| {
+            header
+                .iter()
+                .position(|h| h == *c)
+                .ok_or_else(|| bad(format!("missing column {c}")))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::new();
+    for (line, rec) in rd.records().enumerate() {
+        let rec = rec.map_err(|e| bad(e.to_string()))?;
+        let num = |k: usize| -> Result<f64, DigitizeError> {
+            let s = rec.get(col[k]).unwrap_or("");
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    bad(format!(
+                        "row {}: {} = {s:?} is not a finite number",
+                        line + 2,
+                        COLUMNS[k]
+                    ))
+                })
+        };
+        let w = |o: usize| -> Result<WingAngles, DigitizeError> {
+            Ok(WingAngles {
+                stroke_rad: num(o)?.to_radians(),
+                deviation_rad: num(o + 1)?.to_radians(),
+                pitch_rad: num(o + 2)?.to_radians(),
+            })
+        };
+        out.push(AngleRecord {
+            frame: num(0)? as usize,
+            t_s: num(1)?,
+            wings: [w(2)?, w(5)?],
+        });
+    }
+    Ok(out)
+}
+
+/// Mean absolute errors of measured against true angles, deg.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Score {
+    /// Over all angles, wings and matched frames.
+    pub mean_abs_error_deg: f64,
+    /// Per `<wing>_<angle>` (e.g. `right_pitch`).
+    pub per_angle_deg: BTreeMap<String, f64>,
+    /// Frames compared (present in both files).
+    pub frames_compared: usize,
+    /// Truth frames missing from the measurement.
+    pub frames_missing: usize,
+}
+
+/// Scores `measured` against `truth`, matching frames by index; pitch errors are taken
+/// modulo 180 deg (a plane's orientation).
+pub fn score(truth: &[AngleRecord], measured: &[AngleRecord]) -> Result<Score, DigitizeError> {
+    let by_frame: BTreeMap<usize, &AngleRecord> = measured.iter().map(|r| (r.frame, r)).collect();
+    let mut sums: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    let mut total = (0.0, 0usize);
+    let mut missing = 0;
+    let mut compared = 0;
+    for t in truth {
+        let Some(m) = by_frame.get(&t.frame) else {
+            missing += 1;
+            continue;
+        };
+        compared += 1;
+        for (k, side) in Side::BOTH.iter().enumerate() {
+            let (a, b) = (&t.wings[k], &m.wings[k]);
+            let errs = [
+                ("stroke", (a.stroke_rad - b.stroke_rad).abs()),
+                ("deviation", (a.deviation_rad - b.deviation_rad).abs()),
+                ("pitch", wrap_half_turn(a.pitch_rad - b.pitch_rad).abs()),
+            ];
+            for (name, e) in errs {
+                let e = e.to_degrees();
+                let s = sums
+                    .entry(format!("{}_{name}", side.name()))
+                    .or_insert((0.0, 0));
+                s.0 += e;
+                s.1 += 1;
+                total.0 += e;
+                total.1 += 1;
+            }
+        }
+    }
+    if compared == 0 {
+        return Err(DigitizeError::NotEnoughData(
+            "no frame appears in both the truth and the measurement".into(),
+        ));
+    }
+    Ok(Score {
+        mean_abs_error_deg: total.0 / total.1 as f64,
+        per_angle_deg: sums
+            .into_iter()
+            .map(|(k, (s, n))| (k, s / n as f64))
+            .collect(),
+        frames_compared: compared,
+        frames_missing: missing,
+    })
+}

@@ -1,0 +1,552 @@
+//! Grouping hull voxels into body and two wings (Faruque 2011 sec 2.3.2-2.3.3).
+//!
+//! The body is what survives morphological erosion (wings are a few voxels thick, the body
+//! many): the largest connected part of the eroded hull, dilated back inside the hull. The
+//! spherical body-exclusion rule (sec 2.3.3, Fig 2.7) then removes every voxel within a radius
+//! of the body centroid from the wing candidates, and the candidates are split into right
+//! and left wings by iterative distance minimisation (two-means), seeded on either side of
+//! the body or from the previous frame's wing centroids, so left/right identity is kept.
+//! Body centroid and long axis come from a principal component analysis of the body voxels.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::DigitizeError;
+use crate::carve::Hull;
+use crate::synth::Ellipsoid;
+
+/// Segmentation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentParams {
+    /// Erosion passes (6-neighbour) that remove the wings but not the body.
+    pub erosion_voxels: usize,
+    /// Radius of the spherical body exclusion around the body centroid, m.
+    pub body_exclusion_radius_m: f64,
+    /// Fewest voxels a wing group may have.
+    pub min_wing_voxels: usize,
+    /// World direction the insect roughly faces (fixes the sign of the long axis).
+    pub forward_hint: [f64; 3],
+    /// World direction roughly to the insect's right (seeds the wing split).
+    pub right_hint: [f64; 3],
+    /// Seed distance of the wing groups from the body centroid, m.
+    pub wing_seed_distance_m: f64,
+    /// Body shape (head, thorax, abdomen) in body axes: the template fitted to the hull.
+    pub body_ellipsoids: Vec<Ellipsoid>,
+}
+
+/// Body and wing groups of one frame.
+#[derive(Debug, Clone)]
+pub struct Segmentation {
+    /// Body voxel centres, m.
+    pub body: Vec<Vector3<f64>>,
+    /// Wing voxel centres (right, left), m.
+    pub wings: [Vec<Vector3<f64>>; 2],
+    /// Body centroid (mean of the body voxels), m.
+    pub body_centroid_m: Vector3<f64>,
+    /// Origin of the fitted body template (the body-axes origin the hinge is given in), m.
+    pub body_origin_m: Vector3<f64>,
+    /// Body frame (columns forward, right, down).
+    pub body_frame: Matrix3<f64>,
+    /// Fraction of the body template the hull fills at the fitted pose (1 = the body is
+    /// wholly inside the hull, as it must be).
+    pub body_fill: f64,
+}
+
+/// Dense occupancy over the hull's bounding box.
+struct Grid {
+    lo: [i32; 3],
+    dim: [usize; 3],
+    bits: Vec<bool>,
+}
+
+impl Grid {
+    fn new(voxels: &[[i32; 3]], pad: i32) -> Self {
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for v in voxels {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k] - pad);
+                hi[k] = hi[k].max(v[k] + pad);
+            }
+        }
+        let dim = std::array::from_fn(|k| (hi[k] - lo[k] + 1).max(0) as usize);
+        let mut g = Self {
+            lo,
+            dim,
+            bits: vec![false; dim[0] * dim[1] * dim[2]],
+        };
+        for v in voxels {
+            let i = g.index(v).expect("voxel inside its own bounding box");
+            g.bits[i] = true;
+        }
+        g
+    }
+    fn index(&self, v: &[i32; 3]) -> Option<usize> {
+        let mut i = 0usize;
+        for ((x, lo), dim) in v.iter().zip(&self.lo).zip(&self.dim) {
+            let d = x - lo;
+            if d < 0 || d as usize >= *dim {
+                return None;
+            }
+            i = i * dim + d as usize;
+        }
+        Some(i)
+    }
+    fn get(&self, v: &[i32; 3]) -> bool {
+        self.index(v).is_some_and(|i| self.bits[i])
+    }
+}
+
+const N6: [[i32; 3]; 6] = [
+    [1, 0, 0],
+    [-1, 0, 0],
+    [0, 1, 0],
+    [0, -1, 0],
+    [0, 0, 1],
+    [0, 0, -1],
+];
+
+fn add(a: &[i32; 3], b: &[i32; 3]) -> [i32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// Voxels of `set` all of whose 6-neighbours are in `grid`.
+fn erode(set: &[[i32; 3]], grid: &Grid) -> Vec<[i32; 3]> {
+    set.iter()
+        .filter(|v| N6.iter().all(|d| grid.get(&add(v, d))))
+        .copied()
+        .collect()
+}
+
+/// Largest 6-connected component.
+fn largest_component(set: &[[i32; 3]]) -> Vec<[i32; 3]> {
+    if set.is_empty() {
+        return Vec::new();
+    }
+    let grid = Grid::new(set, 0);
+    let mut seen = vec![false; grid.bits.len()];
+    let mut best: Vec<[i32; 3]> = Vec::new();
+    for v in set {
+        let i = grid.index(v).expect("in grid");
+        if seen[i] {
+            continue;
+        }
+        seen[i] = true;
+        let mut comp = vec![*v];
+        let mut k = 0;
+        while k < comp.len() {
+            let c = comp[k];
+            k += 1;
+            for d in &N6 {
+                let n = add(&c, d);
+                if let Some(j) = grid.index(&n) {
+                    if grid.bits[j] && !seen[j] {
+                        seen[j] = true;
+                        comp.push(n);
+                    }
+                }
+            }
+        }
+        if comp.len() > best.len() {
+            best = comp;
+        }
+    }
+    best
+}
+
+/// Points filling the body template shrunk to 85 % (so that voxelisation of the true body
+/// still fills it), every two voxels, in body axes.
+fn template_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
+    scaled_points(ells, step, 0.85)
+}
+
+/// Points of a shell just outside the body (between 1.25 and 1.6 times each ellipsoid,
+/// outside every ellipsoid grown 1.25 times), every two voxels, in body axes.
+fn shell_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
+    scaled_points(ells, step, 1.6)
+        .into_iter()
+        .filter(|q| !in_body(ells, q, 1.25, 0.0))
+        .collect()
+}
+
+fn scaled_points(ells: &[Ellipsoid], step: f64, scale: f64) -> Vec<Vector3<f64>> {
+    let mut pts = Vec::new();
+    for e in ells {
+        let c = Vector3::from(e.centre_body_m);
+        let a = Vector3::from(e.semi_axes_m) * scale;
+        let n: [i32; 3] = std::array::from_fn(|k| (a[k] / step).ceil() as i32);
+        for i in -n[0]..=n[0] {
+            for j in -n[1]..=n[1] {
+                for k in -n[2]..=n[2] {
+                    let d = Vector3::new(i as f64, j as f64, k as f64) * step;
+                    if d.component_div(&a).norm_squared() <= 1.0 {
+                        pts.push(c + d);
+                    }
+                }
+            }
+        }
+    }
+    pts
+}
+
+/// Body frame with long axis `d` and roll fixed by `right_hint`.
+fn frame_from_axis(d: &Vector3<f64>, right_hint: &Vector3<f64>) -> Matrix3<f64> {
+    let r = right_hint - d * d.dot(right_hint);
+    let r = if r.norm() > 1e-9 {
+        r.normalize()
+    } else {
+        d.cross(&Vector3::z()).normalize()
+    };
+    Matrix3::from_columns(&[*d, r, d.cross(&r)])
+}
+
+/// Fraction of template points that fall on hull voxels for the body at `g` along `d`.
+fn template_fill(
+    hull: &Hull,
+    grid: &Grid,
+    tpl: &[Vector3<f64>],
+    g: &Vector3<f64>,
+    b: &Matrix3<f64>,
+) -> f64 {
+    let h = hull.voxel_m;
+    let hit = tpl
+        .iter()
+        .filter(|q| {
+            let v = (g + b * *q - hull.origin_m) / h;
+            grid.get(&[v.x.floor() as i32, v.y.floor() as i32, v.z.floor() as i32])
+        })
+        .count();
+    hit as f64 / tpl.len().max(1) as f64
+}
+
+/// Body pose as the placement of the body template (the model's head, thorax and abdomen)
+/// that the hull fills best while leaving a shell just outside it emptiest: score = fill of
+/// the (shrunk) template - 0.5 fill of the shell. A search over long-axis directions on a
+/// hemisphere (or the prior axis), then coordinate descent on direction and origin.
+/// Principal axes of a body group are biased by the wings' hulls near stroke reversal; a
+/// solid body must lie wholly inside the hull, and the shell term picks, among the poses
+/// that do, the one the hull fits most tightly.
+fn fit_body_template(
+    hull: &Hull,
+    grid: &Grid,
+    p: &SegmentParams,
+    start: Vector3<f64>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> (Vector3<f64>, Matrix3<f64>, f64) {
+    let prior_axis = prior.map(|p| p.1);
+    let fwd_hint = Vector3::from(p.forward_hint).normalize();
+    let right_hint = Vector3::from(p.right_hint);
+    let h = hull.voxel_m;
+    let tpl = template_points(&p.body_ellipsoids, 3.0 * h);
+    let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
+    let shell = shell_points(&p.body_ellipsoids, 3.0 * h);
+    let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
+    let score = |g: &Vector3<f64>, d: &Vector3<f64>| {
+        let b = frame_from_axis(d, &right_hint);
+        template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+    };
+    // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
+    // coarse template; the origin matters because the centroid is pulled by the wings.
+    let dirs: Vec<Vector3<f64>> = match prior_axis {
+        Some(a) => vec![a.normalize()],
+        None => {
+            let n = 600;
+            let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            (0..n)
+                .map(|i| {
+                    let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let t = golden * i as f64;
+                    Vector3::new(r * t.cos(), r * t.sin(), z)
+                })
+                .filter(|d| d.dot(&fwd_hint) >= 0.0)
+                .collect()
+        }
+    };
+    let reach = p
+        .body_ellipsoids
+        .iter()
+        .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
+        .fold(f64::MAX, f64::min)
+        .max(2.0 * h);
+    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
+    for d in &dirs {
+        let b = frame_from_axis(d, &right_hint);
+        let base = match prior {
+            Some((o, _)) => o,
+            None => start - b * tpl_mean,
+        };
+        for i in -1..=1 {
+            for j in -1..=1 {
+                for k in -1..=1 {
+                    let g = base + Vector3::new(i as f64, j as f64, k as f64) * reach;
+                    cands.push((template_fill(hull, grid, &coarse, &g, &b), g, *d));
+                }
+            }
+        }
+    }
+    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+    cands.truncate(3);
+    // Stage 2: coordinate descent from the best few, full template and shell.
+    let mut best_all = (f64::MIN, start, fwd_hint);
+    for (_, g0, d0) in cands {
+        let (mut g, mut best_d) = (g0, d0);
+        let mut best = score(&g, &best_d);
+        for &(ang, mv) in &[
+            (0.08, 6.0 * h),
+            (0.04, 3.0 * h),
+            (0.02, 1.5 * h),
+            (0.01, 0.75 * h),
+            (0.005, 0.4 * h),
+        ] {
+            for _ in 0..10 {
+                let mut improved = false;
+                let b = frame_from_axis(&best_d, &right_hint);
+                if prior_axis.is_none() {
+                    for e in [
+                        b.column(1).into_owned(),
+                        -b.column(1),
+                        b.column(2).into_owned(),
+                        -b.column(2),
+                    ] {
+                        let d = (best_d + e * ang).normalize();
+                        let s = score(&g, &d);
+                        if s > best {
+                            best = s;
+                            best_d = d;
+                            improved = true;
+                        }
+                    }
+                }
+                for k in 0..3 {
+                    for sgn in [1.0, -1.0] {
+                        let gg = g + b.column(k) * (sgn * mv);
+                        let s = score(&gg, &best_d);
+                        if s > best {
+                            best = s;
+                            g = gg;
+                            improved = true;
+                        }
+                    }
+                }
+                if !improved {
+                    break;
+                }
+            }
+        }
+        if best > best_all.0 {
+            best_all = (best, g, best_d);
+        }
+    }
+    let (_, g, best_d) = best_all;
+    let b = frame_from_axis(&best_d, &right_hint);
+    (g, b, template_fill(hull, grid, &tpl, &g, &b))
+}
+
+/// Is body-axes point `q` inside one of the ellipsoids grown by `grow` (a factor) plus
+/// `pad_m`?
+fn in_body(ells: &[Ellipsoid], q: &Vector3<f64>, grow: f64, pad_m: f64) -> bool {
+    ells.iter().any(|e| {
+        let a = Vector3::from(e.semi_axes_m) * grow + Vector3::repeat(pad_m);
+        (q - Vector3::from(e.centre_body_m))
+            .component_div(&a)
+            .norm_squared()
+            <= 1.0
+    })
+}
+
+/// Mean and covariance of points.
+pub fn mean_cov(p: &[Vector3<f64>]) -> (Vector3<f64>, Matrix3<f64>) {
+    let n = p.len().max(1) as f64;
+    let m = p.iter().sum::<Vector3<f64>>() / n;
+    let c = p
+        .iter()
+        .map(|x| (x - m) * (x - m).transpose())
+        .sum::<Matrix3<f64>>()
+        / n;
+    (m, c)
+}
+
+/// Eigenvectors of a symmetric 3x3 matrix sorted by decreasing eigenvalue.
+pub fn principal_axes(c: &Matrix3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
+    let e = SymmetricEigen::new(*c);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| e.eigenvalues[b].total_cmp(&e.eigenvalues[a]));
+    (
+        idx.map(|i| e.eigenvectors.column(i).into()),
+        idx.map(|i| e.eigenvalues[i]),
+    )
+}
+
+/// Splits the hull of frame `frame` into body and wings. `prior_wings` are the previous
+/// frame's wing centroids (right, left), if any.
+///
+/// `prior`, the body (origin, long axis) expected from neighbouring frames, fixes the
+/// template's direction and seeds its origin: near stroke reversal the wings' hulls can
+/// hide where the body is, and a body cannot turn appreciably within a frame (1/7002 s),
+/// so the axis is then taken from the prior and only the origin is refined.
+pub fn segment(
+    hull: &Hull,
+    p: &SegmentParams,
+    prior_wings: Option<[Vector3<f64>; 2]>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    frame: usize,
+) -> Result<Segmentation, DigitizeError> {
+    let fail = |reason: String| DigitizeError::Frame { frame, reason };
+    if hull.voxels.is_empty() {
+        return Err(fail("the visual hull is empty".into()));
+    }
+    let grid = Grid::new(&hull.voxels, 1);
+    let mut core = hull.voxels.clone();
+    let mut g = grid;
+    for _ in 0..p.erosion_voxels {
+        core = erode(&core, &g);
+        if core.is_empty() {
+            return Err(fail(format!(
+                "nothing survives {} erosion passes: no body found",
+                p.erosion_voxels
+            )));
+        }
+        g = Grid::new(&core, 1);
+    }
+    let core = largest_component(&core);
+    // Dilate back by erosion + 1 passes, inside the hull.
+    let hull_grid = Grid::new(&hull.voxels, 1);
+    let mut body_grid = Grid {
+        lo: hull_grid.lo,
+        dim: hull_grid.dim,
+        bits: vec![false; hull_grid.bits.len()],
+    };
+    let mut front = core.clone();
+    for v in &core {
+        let i = body_grid.index(v).expect("core inside hull box");
+        body_grid.bits[i] = true;
+    }
+    for _ in 0..=p.erosion_voxels {
+        let mut next = Vec::new();
+        for v in &front {
+            for d in &N6 {
+                let n = add(v, d);
+                if let Some(j) = body_grid.index(&n) {
+                    if hull_grid.bits[j] && !body_grid.bits[j] {
+                        body_grid.bits[j] = true;
+                        next.push(n);
+                    }
+                }
+            }
+        }
+        front = next;
+    }
+    let body: Vec<Vector3<f64>> = hull
+        .voxels
+        .iter()
+        .filter(|v| body_grid.get(v))
+        .map(|v| hull.centre(v))
+        .collect();
+    let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
+    let (core_centre, _) = mean_cov(&body);
+    let (body_origin, bframe, body_fill) =
+        fit_body_template(hull, &hull_grid, p, core_centre, prior);
+    let fwd: Vector3<f64> = bframe.column(0).into();
+    let inside: Vec<bool> = all
+        .iter()
+        .map(|x| {
+            in_body(
+                &p.body_ellipsoids,
+                &(bframe.transpose() * (x - body_origin)),
+                1.1,
+                hull.voxel_m,
+            )
+        })
+        .collect();
+    let body: Vec<Vector3<f64>> = all
+        .iter()
+        .zip(&inside)
+        .filter(|(_, f)| **f)
+        .map(|(x, _)| *x)
+        .collect();
+    if body.len() < 4 {
+        return Err(fail("the fitted body template holds no voxels".into()));
+    }
+    let in_body = inside;
+    let (g0, _) = mean_cov(&body);
+    let rest: Vec<Vector3<f64>> = all
+        .iter()
+        .zip(&in_body)
+        .filter(|(_, f)| !**f)
+        .map(|(x, _)| *x)
+        .collect();
+    let right_hint = Vector3::from(p.right_hint);
+    let r0 = right_hint - fwd * fwd.dot(&right_hint);
+    if r0.norm() < 1e-9 {
+        return Err(fail("right_hint is parallel to the body axis".into()));
+    }
+    let r0 = r0.normalize();
+    let cand: Vec<Vector3<f64>> = rest
+        .into_iter()
+        .filter(|x| (x - body_origin).norm() > p.body_exclusion_radius_m)
+        .collect();
+    // Two-means, seeded from the previous frame or either side of the body.
+    let mut cent = prior_wings.unwrap_or([
+        g0 + r0 * p.wing_seed_distance_m,
+        g0 - r0 * p.wing_seed_distance_m,
+    ]);
+    let mut assign = vec![0usize; cand.len()];
+    for _ in 0..20 {
+        let mut changed = false;
+        for (a, x) in assign.iter_mut().zip(&cand) {
+            let k = usize::from((x - cent[1]).norm_squared() < (x - cent[0]).norm_squared());
+            changed |= *a != k;
+            *a = k;
+        }
+        let mut sum = [Vector3::zeros(); 2];
+        let mut n = [0usize; 2];
+        for (a, x) in assign.iter().zip(&cand) {
+            sum[*a] += x;
+            n[*a] += 1;
+        }
+        for k in 0..2 {
+            if n[k] > 0 {
+                cent[k] = sum[k] / n[k] as f64;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let mut wings = [Vec::new(), Vec::new()];
+    for (a, x) in assign.iter().zip(cand) {
+        wings[*a].push(x);
+    }
+    for (k, w) in wings.iter().enumerate() {
+        if w.len() < p.min_wing_voxels {
+            return Err(fail(format!(
+                "{} wing group has {} voxels (< {})",
+                ["right", "left"][k],
+                w.len(),
+                p.min_wing_voxels
+            )));
+        }
+    }
+    // Keep identity: the right group must lie on the right.
+    if (cent[0] - cent[1]).dot(&r0) < 0.0 {
+        wings.swap(0, 1);
+        cent.swap(0, 1);
+    }
+    let lat = cent[0] - cent[1];
+    let lat = lat - fwd * fwd.dot(&lat);
+    let right = if lat.norm() > 1e-12 {
+        lat.normalize()
+    } else {
+        r0
+    };
+    let down = fwd.cross(&right);
+    Ok(Segmentation {
+        body,
+        wings,
+        body_centroid_m: g0,
+        body_origin_m: body_origin,
+        body_frame: Matrix3::from_columns(&[fwd, right, down]),
+        body_fill,
+    })
+}
