@@ -5,6 +5,9 @@
 //! 6-DOF rigid body ([`body`]) turns them into motion; wingstroke averaging ([`average`])
 //! gives the time-invariant model that is trimmed ([`trim`]) and linearized ([`linearize`]),
 //! with the closed-form control derivatives of the dissertation beside it ([`analytic`]).
+//! The time-domain simulator ([`sim`]) integrates the within-stroke loads with haltere rate
+//! feedback ([`haltere`]), an identification hold loop ([`hold`]) and excitation signals
+//! ([`input`]); [`floquet`] compares its periodic orbit's multipliers with the averaged model.
 //!
 //! The model is that of I. Faruque, *Control-Oriented Reduced Order Modeling of Dipteran
 //! Flapping Flight*, PhD dissertation, University of Maryland, 2011; equation numbers in the
@@ -18,8 +21,13 @@ pub mod analytic;
 pub mod average;
 pub mod body;
 pub mod error;
+pub mod floquet;
+pub mod haltere;
+pub mod hold;
+pub mod input;
 pub mod kinematics;
 pub mod linearize;
+pub mod sim;
 pub mod trim;
 pub mod vehicle;
 

@@ -146,8 +146,11 @@ pub struct HaltereSpec {
     pub yaw_rate_to_differential_stroke_plane: f64,
     /// Low corner of the haltere band-pass, Hz.
     pub band_low_hz: f64,
-    /// High corner of the haltere band-pass, Hz.
+    /// High corner of the haltere band-pass, Hz. The filter runs at the stroke rate, so the
+    /// corner must lie below half the nominal flapping frequency.
     pub band_high_hz: f64,
+    /// Number of first-order sections at each corner of the band-pass (1 to 4).
+    pub filter_order: u32,
 }
 
 /// Which collective input balances heave, and which balances pitch.
@@ -535,8 +538,16 @@ impl Vehicle {
             "haltere.band_high_hz",
             hs.band_high_hz,
             hs.band_low_hz,
-            inf,
+            0.5 * k.frequency_hz,
             false,
+        )?;
+        check(
+            p,
+            "haltere.filter_order",
+            f64::from(hs.filter_order),
+            1.0,
+            4.0,
+            true,
         )?;
 
         // Inertia into S: S is reached from the body axes by pitching through chi about y.
@@ -836,6 +847,26 @@ mod tests {
             &band,
             "haltere.band_high_hz = 0",
             "must be in (",
+        );
+        let f_nyq = format!("band_high_hz = {:.1}", male.haltere.band_high_hz);
+        reject(
+            "band_high_hz = 150.0",
+            &f_nyq,
+            "haltere.band_high_hz = 150",
+            ", 100)",
+        );
+        let order = format!("filter_order = {}", male.haltere.filter_order);
+        reject(
+            "filter_order = 0",
+            &order,
+            "haltere.filter_order = 0",
+            "[1, 4]",
+        );
+        reject(
+            "filter_order = 5",
+            &order,
+            "haltere.filter_order = 5",
+            "[1, 4]",
         );
         let ixz = format!("hovering_angle_deg = {:.1}", male.body.hovering_angle_deg);
         reject(
