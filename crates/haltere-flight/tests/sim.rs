@@ -353,3 +353,150 @@ fn phi_step_matches_the_linear_heave_model() {
     assert_eq!(s.command.get(Input::Phi), dphi);
     assert_eq!(s.kinematic.get(Input::Phi), t.inputs.get(Input::Phi) + dphi);
 }
+
+/// Growth rate (1/s) of the stroke-mean pitch-rate difference between two records, from its
+/// peak magnitude over two windows `[a, b)` and `[b, c)`.
+fn growth_rate(p: &Record, base: &Record, a: f64, b: f64, c: f64) -> f64 {
+    let peak = |lo: f64, hi: f64| {
+        p.strokes
+            .iter()
+            .zip(&base.strokes)
+            .filter(|(s, _)| s.t_s >= lo && s.t_s < hi)
+            .map(|(s, r)| (s.mean[Q] - r.mean[Q]).abs())
+            .fold(0.0, f64::max)
+    };
+    (peak(b, c) / peak(a, b)).ln() / (b - a)
+}
+
+/// The bare airframe's longitudinal pair is unstable (a surge perturbation grows, as the
+/// averaged model's +8 +- 21i rad/s says); with the haltere loop closed the same
+/// perturbation decays. Both from simulated responses: the growth of the stroke-mean pitch
+/// rate's envelope between successive windows, each a good part of the oscillation's period
+/// (2 pi / 21 = 0.3 s bare, 2 pi / 12 = 0.5 s closed loop), relative to an unperturbed run.
+#[test]
+fn haltere_moves_the_unstable_pair_into_the_left_half_plane() {
+    let v = Vehicle::load("drosophila-male").unwrap();
+    let (avg, t) = trimmed(&v, AeroOptions::default());
+    let (ss, _) = linearize(&avg, &t, StateSet::Longitudinal).unwrap();
+    let bare_re = faer::Mat::eigenvalues(&ss.a)
+        .unwrap()
+        .iter()
+        .map(|c| c.re)
+        .fold(f64::MIN, f64::max);
+    assert!(bare_re > 0.0, "the averaged bare airframe is unstable");
+    let sim = Simulator::new(&v, SimSettings::default()).unwrap();
+    let start = from_vec(&sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs));
+    let mut pert = start;
+    pert.velocity_m_s.x += 0.005;
+    let h = || Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL));
+    let base = run(&sim, &t, start, &[], None, 0.3).unwrap();
+    let resp = run(&sim, &t, pert, &[], None, 0.3).unwrap();
+    let bare = growth_rate(&resp, &base, 0.0, 0.15, 0.3);
+    let base = run(&sim, &t, start, &[], h(), 1.5).unwrap();
+    let resp = run(&sim, &t, pert, &[], h(), 1.5).unwrap();
+    let closed = growth_rate(&resp, &base, 0.5, 1.0, 1.5);
+    assert!(bare > 0.0, "bare growth {bare}");
+    // Measured: bare 7.8 1/s (averaged model 8.0), haltere on -2.0 1/s.
+    assert!(closed < 0.0, "haltere-on growth {closed}");
+}
+
+/// A configuration outside the model's region stops with the divergence error, naming the
+/// state, and keeps a finite record up to the last good step.
+#[test]
+fn divergent_run_stops_with_the_divergence_error() {
+    let v = Vehicle::load("drosophila-male").unwrap();
+    let (_, t) = trimmed(&v, AeroOptions::default());
+    let sim = Simulator::new(&v, SimSettings::default()).unwrap();
+    let mut x0 = trim_state(&t);
+    x0.velocity_m_s.x += 0.02;
+    match run(&sim, &t, x0, &[], None, 2.0) {
+        Err(SimError::Diverged(d)) => {
+            assert!(d.time_s > 0.0 && d.time_s < 2.0);
+            assert!(d.last_good.1.iter().all(|x| x.is_finite()));
+            assert!(d.last_good.0 < d.time_s);
+            assert!(
+                d.record
+                    .states
+                    .iter()
+                    .all(|x| x.iter().all(|v| v.is_finite()))
+            );
+            assert!(!d.record.complete);
+            let msg = SimError::Diverged(d).to_string();
+            assert!(msg.starts_with("simulation diverged at t = "), "{msg}");
+            assert!(msg.contains("last good state at t = "), "{msg}");
+        }
+        other => panic!("expected divergence, got {other:?}"),
+    }
+}
+
+/// The periodic orbit is a fixed point of the stroke map (checked by an independent run of
+/// the simulator from it). Mirror symmetry of the wing pair makes the monodromy block
+/// diagonal between the longitudinal (u, w, q, theta) and lateral (v, p, r, phi) states, to
+/// the finite-difference error (1e-6 of the entries' scale). The longitudinal multipliers
+/// agree with exp(lambda T) of the averaged longitudinal model to within |lambda T| times
+/// the per-stroke change |1 - exp(lambda T)|: averaging is first-order accurate in the
+/// ratio of body to stroke time scales (Sanders, Verhulst & Murdock 2007, Thm 2.8.1). The
+/// lateral modes agree less well (tens of percent of the per-stroke change for the
+/// Drosophila male): `haltere floquet` reports them; they are not asserted here.
+#[test]
+fn floquet_multipliers_match_the_averaged_model() {
+    let v = Vehicle::load("drosophila-male").unwrap();
+    let (avg, t) = trimmed(&v, AeroOptions::default());
+    let jac = haltere_flight::linearize::jacobians(&avg, &t).unwrap();
+    let sim = Simulator::new(&v, SimSettings::default()).unwrap();
+    let fl = haltere_flight::floquet::floquet(&sim, &t, &jac).unwrap();
+    let x0 = BodyState {
+        velocity_m_s: Vector3::new(fl.orbit[0], fl.orbit[1], fl.orbit[2]),
+        rates_rad_s: Vector3::new(fl.orbit[3], fl.orbit[4], fl.orbit[5]),
+        euler_rad: Vector3::new(fl.orbit[6], fl.orbit[7], 0.0),
+        ..Default::default()
+    };
+    let rec = run(&sim, &t, x0, &[], None, fl.period_s).unwrap();
+    let end = rec.states.last().unwrap();
+    for (i, (e, o)) in end.iter().zip(&fl.orbit).enumerate() {
+        assert!((e - o).abs() < 1e-9, "state {i}");
+    }
+    let (lon, lat) = ([0, 2, 4, 7], [1, 3, 5, 6]);
+    let m = &fl.monodromy;
+    let big = m.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+    for &i in &lon {
+        for &j in &lat {
+            assert!(
+                m[i][j].abs() < 1e-6 * big && m[j][i].abs() < 1e-6 * big,
+                "({i},{j})"
+            );
+        }
+    }
+    let block = faer::Mat::<f64>::from_fn(4, 4, |i, j| m[lon[i]][lon[j]]);
+    let mut mus: Vec<[f64; 2]> = block
+        .eigenvalues()
+        .unwrap()
+        .iter()
+        .map(|c| [c.re, c.im])
+        .collect();
+    let (ss, _) = linearize(&avg, &t, StateSet::Longitudinal).unwrap();
+    let mut lambdas: Vec<[f64; 2]> =
+        ss.a.eigenvalues()
+            .unwrap()
+            .iter()
+            .map(|c| [c.re, c.im])
+            .collect();
+    let key = |x: &[f64; 2]| (x[0] * 1e6).round() as i64 * 1_000_000 + (x[1] * 1e3).round() as i64;
+    let period = fl.period_s;
+    let exp_lt = |l: &[f64; 2]| {
+        let mag = (l[0] * period).exp();
+        [mag * (l[1] * period).cos(), mag * (l[1] * period).sin()]
+    };
+    mus.sort_by_key(key);
+    lambdas.sort_by_key(|l| key(&exp_lt(l)));
+    for (mu, l) in mus.iter().zip(&lambdas) {
+        let e = exp_lt(l);
+        let lt = l[0].hypot(l[1]) * period;
+        let step = (1.0 - e[0]).hypot(e[1]);
+        let diff = (mu[0] - e[0]).hypot(mu[1] - e[1]);
+        assert!(
+            diff <= lt * step,
+            "mu {mu:?} vs exp(lambda T) {e:?} (lambda {l:?})"
+        );
+    }
+}
