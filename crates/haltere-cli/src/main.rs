@@ -22,6 +22,10 @@ enum Command {
     Trim(cmd::trim::Args),
     /// Stroke-averaged linear model (A, B) about trim, written as a model file.
     Linearize(cmd::linearize::Args),
+    /// Time history of the within-stroke model with haltere and hold loops and excitations.
+    Simulate(cmd::simulate::Args),
+    /// Floquet multipliers of the hover orbit beside the averaged model's exp(lambda T).
+    Floquet(cmd::floquet::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +33,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Trim(args) => cmd::trim::run(&args),
         Command::Linearize(args) => cmd::linearize::run(&args),
+        Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Floquet(args) => cmd::floquet::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

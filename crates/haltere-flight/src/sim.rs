@@ -257,18 +257,18 @@ impl Record {
         v
     }
 
+    /// The column names of [`Record::to_csv`], each with its unit.
+    pub fn csv_headers(&self) -> Vec<String> {
+        let mut h = vec!["t_s".to_string()];
+        h.extend(STATE_HEADERS.iter().map(|s| s.to_string()));
+        h.extend(self.input_headers());
+        h
+    }
+
     /// The time history as CSV: `t_s`, the twelve states and, for each channel, the sweep,
     /// the command (point A) and the wings' input held over the sample's stroke.
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("t_s");
-        for h in STATE_HEADERS {
-            out.push(',');
-            out.push_str(h);
-        }
-        for h in self.input_headers() {
-            out.push(',');
-            out.push_str(&h);
-        }
+        let mut out = self.csv_headers().join(",");
         out.push('\n');
         for (k, (t, x)) in self.t_s.iter().zip(&self.states).enumerate() {
             out.push_str(&format!("{t:.9e}"));

@@ -1,0 +1,95 @@
+//! `haltere floquet`: how good wingstroke averaging is for a vehicle, from the Floquet
+//! multipliers of the within-stroke model's periodic orbit at hover trim beside exp(lambda T)
+//! of the averaged linear model.
+
+use anyhow::Result;
+use haltere_flight::average::Averager;
+use haltere_flight::floquet::floquet;
+use haltere_flight::linearize::jacobians;
+use haltere_flight::sim::{DEFAULT_STEPS_PER_WINGBEAT, SimSettings, Simulator};
+
+use super::flight_args::FlightArgs;
+
+/// Arguments of `haltere floquet`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    flight: FlightArgs,
+    /// RK4 steps per wingstroke of the within-stroke model.
+    #[arg(long, default_value_t = DEFAULT_STEPS_PER_WINGBEAT)]
+    steps_per_wingbeat: usize,
+    /// Print JSON (`multipliers` and `averaged` as [[re, im], ...]) instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `haltere floquet`.
+pub fn run(args: &Args) -> Result<()> {
+    let vehicle = args.flight.vehicle()?;
+    let avg = Averager::new(&vehicle, args.flight.settings())?;
+    let trim = args.flight.trim(&avg)?;
+    let jac = jacobians(&avg, &trim)?;
+    let sim = Simulator::new(
+        &vehicle,
+        SimSettings {
+            steps_per_wingbeat: args.steps_per_wingbeat,
+            blade_elements: args.flight.blade_elements,
+            aero: args.flight.settings().aero,
+            ..Default::default()
+        },
+    )?;
+    let fl = floquet(&sim, &trim, &jac)?;
+    if args.json {
+        let obj = serde_json::json!({
+            "vehicle": vehicle.name(),
+            "period_s": fl.period_s,
+            "multipliers": fl.multipliers,
+            "averaged": fl.averaged,
+            "averaged_eigenvalues": fl.averaged_eigenvalues,
+            "difference": fl.difference,
+            "orbit": fl.orbit,
+            "newton_iterations": fl.iterations,
+            "residual": fl.residual,
+            "steps_per_wingbeat": args.steps_per_wingbeat,
+            "blade_elements": args.flight.blade_elements,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    println!(
+        "{} — Floquet multipliers of the periodic orbit at hover trim (T = {:.4} ms, {} Newton \
+         iterations, residual {:.1e})",
+        vehicle.name(),
+        fl.period_s * 1e3,
+        fl.iterations,
+        fl.residual
+    );
+    println!(
+        "{:>24} {:>24} {:>22} {:>10} {:>10}",
+        "multiplier mu", "averaged exp(lambda T)", "lambda (1/s)", "|diff|", "|diff|/|1-e|"
+    );
+    for k in 0..fl.multipliers.len() {
+        let (m, a, l) = (
+            fl.multipliers[k],
+            fl.averaged[k],
+            fl.averaged_eigenvalues[k],
+        );
+        let step = (1.0 - a[0]).hypot(a[1]);
+        println!(
+            "{:>11.6} {:+10.6}i {:>11.6} {:+10.6}i {:>9.3} {:+10.3}i {:>10.2e} {:>10.3}",
+            m[0],
+            m[1],
+            a[0],
+            a[1],
+            l[0],
+            l[1],
+            fl.difference[k],
+            fl.difference[k] / step
+        );
+    }
+    println!(
+        "|diff|/|1-e|: the multiplier's error as a fraction of the averaged model's per-stroke \
+         change; small means averaging holds for that mode."
+    );
+    Ok(())
+}
