@@ -38,15 +38,19 @@ pub struct Floquet {
     pub iterations: usize,
     /// Final `|P(y) - y|` scaled by the state scales.
     pub residual: f64,
-    /// Floquet multipliers `[re, im]`, sorted by modulus (largest first).
+    /// Floquet multipliers `[re, im]`, by block, sorted by modulus within each (largest
+    /// first).
     pub multipliers: Vec<[f64; 2]>,
     /// `exp(lambda T)` of the averaged model, `[re, im]`, each paired with the multiplier at
-    /// the same index (nearest first, greedily).
+    /// the same index (nearest within the same block, greedily).
     pub averaged: Vec<[f64; 2]>,
     /// The averaged model's eigenvalues `lambda`, `[re, im]`, 1/s, in the same order.
     pub averaged_eigenvalues: Vec<[f64; 2]>,
     /// `|mu - exp(lambda T)|` per pair.
     pub difference: Vec<f64>,
+    /// Which block each pair belongs to: `longitudinal`, `lateral` (when the monodromy
+    /// decouples them, as it does for symmetric kinematics) or `coupled`.
+    pub modes: Vec<String>,
     /// The monodromy matrix, row-major.
     pub monodromy: Vec<Vec<f64>>,
 }
@@ -153,32 +157,51 @@ pub fn floquet(sim: &Simulator<'_>, trim: &Trim, jac: &Jacobians) -> Result<Floq
         r = sub(&map(sim, &held, period, &y), &y);
     }
     let m = monodromy(&y);
-    let mut mult = eigenvalues(&m, "the monodromy matrix")?;
-    mult.sort_by(|a, b| b[0].hypot(b[1]).total_cmp(&a[0].hypot(a[1])));
     let a = Mat::<f64>::from_fn(N_DYN, N_DYN, |i, j| jac.a[i][j]);
-    let lambdas = eigenvalues(&a, "the averaged model")?;
-    let exp_lt = |l: &[f64; 2]| {
-        let mag = (l[0] * period).exp();
-        [mag * (l[1] * period).cos(), mag * (l[1] * period).sin()]
+    // Mirror symmetry of the wing pair decouples the longitudinal and lateral states; when
+    // the monodromy shows it (off-block entries below the finite-difference error, 1e-6 of
+    // the largest entry), multipliers are paired with the averaged eigenvalues block by block.
+    let big = (0..N_DYN)
+        .flat_map(|i| (0..N_DYN).map(move |j| (i, j)))
+        .fold(0.0f64, |acc, (i, j)| acc.max(m[(i, j)].abs()));
+    let (lon, lat) = ([0usize, 2, 4, 7], [1usize, 3, 5, 6]);
+    let decoupled = lon.iter().all(|&i| {
+        lat.iter()
+            .all(|&j| m[(i, j)].abs() < 1e-6 * big && m[(j, i)].abs() < 1e-6 * big)
+    });
+    let blocks: Vec<(&str, Vec<usize>)> = if decoupled {
+        vec![("longitudinal", lon.to_vec()), ("lateral", lat.to_vec())]
+    } else {
+        vec![("coupled", (0..N_DYN).collect())]
     };
-    let mut pool: Vec<[f64; 2]> = lambdas;
+    let mut mult = Vec::new();
     let mut averaged = Vec::new();
     let mut averaged_eigenvalues = Vec::new();
     let mut difference = Vec::new();
-    for mu in &mult {
-        let (k, d) = pool
-            .iter()
-            .enumerate()
-            .map(|(k, l)| {
-                let e = exp_lt(l);
-                (k, (e[0] - mu[0]).hypot(e[1] - mu[1]))
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("as many eigenvalues as multipliers");
-        let l = pool.remove(k);
-        averaged.push(exp_lt(&l));
-        averaged_eigenvalues.push(l);
-        difference.push(d);
+    let mut modes = Vec::new();
+    for (name, idx) in &blocks {
+        let sub =
+            |x: &Mat<f64>| Mat::<f64>::from_fn(idx.len(), idx.len(), |i, j| x[(idx[i], idx[j])]);
+        let mut mu = eigenvalues(&sub(&m), "the monodromy matrix")?;
+        mu.sort_by(|a, b| b[0].hypot(b[1]).total_cmp(&a[0].hypot(a[1])));
+        let mut pool = eigenvalues(&sub(&a), "the averaged model")?;
+        for x in &mu {
+            let (k, d) = pool
+                .iter()
+                .enumerate()
+                .map(|(k, l)| {
+                    let e = exp_lt(l, period);
+                    (k, (e[0] - x[0]).hypot(e[1] - x[1]))
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("as many eigenvalues as multipliers");
+            let l = pool.remove(k);
+            averaged.push(exp_lt(&l, period));
+            averaged_eigenvalues.push(l);
+            difference.push(d);
+            modes.push(name.to_string());
+        }
+        mult.extend(mu);
     }
     Ok(Floquet {
         period_s: period,
@@ -189,10 +212,16 @@ pub fn floquet(sim: &Simulator<'_>, trim: &Trim, jac: &Jacobians) -> Result<Floq
         averaged,
         averaged_eigenvalues,
         difference,
+        modes,
         monodromy: (0..N_DYN)
             .map(|i| (0..N_DYN).map(|j| m[(i, j)]).collect())
             .collect(),
     })
+}
+
+fn exp_lt(l: &[f64; 2], period: f64) -> [f64; 2] {
+    let mag = (l[0] * period).exp();
+    [mag * (l[1] * period).cos(), mag * (l[1] * period).sin()]
 }
 
 fn sub(a: &[f64; N_DYN], b: &[f64; N_DYN]) -> [f64; N_DYN] {

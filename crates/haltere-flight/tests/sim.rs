@@ -467,36 +467,21 @@ fn floquet_multipliers_match_the_averaged_model() {
             );
         }
     }
-    let block = faer::Mat::<f64>::from_fn(4, 4, |i, j| m[lon[i]][lon[j]]);
-    let mut mus: Vec<[f64; 2]> = block
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|c| [c.re, c.im])
-        .collect();
-    let (ss, _) = linearize(&avg, &t, StateSet::Longitudinal).unwrap();
-    let mut lambdas: Vec<[f64; 2]> =
-        ss.a.eigenvalues()
-            .unwrap()
-            .iter()
-            .map(|c| [c.re, c.im])
-            .collect();
-    let key = |x: &[f64; 2]| (x[0] * 1e6).round() as i64 * 1_000_000 + (x[1] * 1e3).round() as i64;
-    let period = fl.period_s;
-    let exp_lt = |l: &[f64; 2]| {
-        let mag = (l[0] * period).exp();
-        [mag * (l[1] * period).cos(), mag * (l[1] * period).sin()]
-    };
-    mus.sort_by_key(key);
-    lambdas.sort_by_key(|l| key(&exp_lt(l)));
-    for (mu, l) in mus.iter().zip(&lambdas) {
-        let e = exp_lt(l);
-        let lt = l[0].hypot(l[1]) * period;
-        let step = (1.0 - e[0]).hypot(e[1]);
-        let diff = (mu[0] - e[0]).hypot(mu[1] - e[1]);
-        assert!(
-            diff <= lt * step,
-            "mu {mu:?} vs exp(lambda T) {e:?} (lambda {l:?})"
+    assert_eq!(fl.modes.iter().filter(|m| *m == "longitudinal").count(), 4);
+    assert_eq!(fl.modes.iter().filter(|m| *m == "lateral").count(), 4);
+    for k in 0..fl.multipliers.len() {
+        let (mu, e, l) = (
+            fl.multipliers[k],
+            fl.averaged[k],
+            fl.averaged_eigenvalues[k],
         );
+        if fl.modes[k] == "longitudinal" {
+            let lt = l[0].hypot(l[1]) * fl.period_s;
+            let step = (1.0 - e[0]).hypot(e[1]);
+            assert!(
+                fl.difference[k] <= lt * step,
+                "mu {mu:?} vs exp(lambda T) {e:?} (lambda {l:?})"
+            );
+        }
     }
 }

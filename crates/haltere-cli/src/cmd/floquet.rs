@@ -47,6 +47,7 @@ pub fn run(args: &Args) -> Result<()> {
             "averaged": fl.averaged,
             "averaged_eigenvalues": fl.averaged_eigenvalues,
             "difference": fl.difference,
+            "modes": fl.modes,
             "orbit": fl.orbit,
             "newton_iterations": fl.iterations,
             "residual": fl.residual,
@@ -65,8 +66,13 @@ pub fn run(args: &Args) -> Result<()> {
         fl.residual
     );
     println!(
-        "{:>24} {:>24} {:>22} {:>10} {:>10}",
-        "multiplier mu", "averaged exp(lambda T)", "lambda (1/s)", "|diff|", "|diff|/|1-e|"
+        "{:<13} {:>24} {:>24} {:>22} {:>10} {:>10}",
+        "block",
+        "multiplier mu",
+        "averaged exp(lambda T)",
+        "lambda (1/s)",
+        "|diff|",
+        "|diff|/|1-e|"
     );
     for k in 0..fl.multipliers.len() {
         let (m, a, l) = (
@@ -76,7 +82,8 @@ pub fn run(args: &Args) -> Result<()> {
         );
         let step = (1.0 - a[0]).hypot(a[1]);
         println!(
-            "{:>11.6} {:+10.6}i {:>11.6} {:+10.6}i {:>9.3} {:+10.3}i {:>10.2e} {:>10.3}",
+            "{:<13} {:>11.6} {:+10.6}i {:>11.6} {:+10.6}i {:>9.3} {:+10.3}i {:>10.2e} {:>10.3}",
+            fl.modes[k],
             m[0],
             m[1],
             a[0],
