@@ -5,7 +5,8 @@
 //! Each loop is a proportional-derivative law placed by the averaged model's control
 //! derivative of its input, so that, with that derivative alone, the held error obeys
 //! `e'' + 2 zeta omega e' + omega^2 e = 0` at the loop's (low) bandwidth:
-//! - heave: `d(heave input) = -(omega^2 e_down + 2 zeta omega w_down) / Z_input`;
+//! - heave: `d(heave input) = -(omega^2 e_down + (2 zeta omega + Z_w) w_down) / Z_input`
+//!   (the plant's own heave damping `Z_w` is part of the placement);
 //! - pitch attitude: `d(pitch input) = -omega^2 (theta - theta_cmd) / M_input` (the haltere
 //!   provides the rate damping), with `theta_cmd = theta0 + (omega_x^2 e_north +
 //!   2 zeta omega_x v_north) / g` holding the position (`u_dot = -g theta`);
@@ -56,6 +57,8 @@ pub struct HoldController {
     pub bandwidths: HoldBandwidths,
     #[serde(skip)]
     heave: Option<(Input, f64)>,
+    #[serde(skip)]
+    z_w: f64,
     #[serde(skip)]
     pitch: Option<(Input, f64)>,
     #[serde(skip)]
@@ -113,6 +116,7 @@ impl HoldController {
         Self {
             bandwidths,
             heave: usable(W, heave_in, g).map(|d| (heave_in, d)),
+            z_w: jac.a[W][W],
             pitch: usable(Q, pitch_in, g / len).map(|d| (pitch_in, d)),
             roll: usable(P, Input::PhiD, g / len),
             yaw: usable(R, Input::BetaD, g / len),
@@ -155,7 +159,10 @@ impl HoldController {
         let mut d = Inputs::default();
         if let Some((i, zd)) = self.heave {
             let w = b.heave_rad_s;
-            d.set(i, -(w * w * e[2] + 2.0 * z * w * v_earth.z) / zd);
+            d.set(
+                i,
+                -(w * w * e[2] + (2.0 * z * w + self.z_w) * v_earth.z) / zd,
+            );
         }
         let wa = b.attitude_rad_s;
         let wp = b.position_rad_s;

@@ -485,3 +485,97 @@ fn floquet_multipliers_match_the_averaged_model() {
         }
     }
 }
+
+/// The hold loop keeps the altitude: without it the within-stroke model, whose stroke-mean
+/// lift differs from the averaged trim's by the two models' quadrature and averaging errors
+/// (~0.1 % of the weight), climbs or sinks at the steady rate w = b / (-Z_w) for a force bias
+/// b per unit mass. The heave loop is placed at omega = 3 rad/s, zeta = 0.7 (with Z_w in the
+/// placement), so the same bias leaves a steady altitude offset b / omega^2, reached within
+/// e^(-zeta omega t) = e^-4 after 2 s; allowing 5 % overshoot and that remnant, the held
+/// altitude error stays below 1.1 b / omega^2 and the drift over the last second is under a
+/// tenth of the free run's. The record keeps the sweep (zero here) and the summed command.
+#[test]
+fn hold_loop_keeps_the_altitude_and_is_recorded_as_command() {
+    let v = Vehicle::load("drosophila-male").unwrap();
+    let (avg, t) = trimmed(&v, AeroOptions::default());
+    let jac = haltere_flight::linearize::jacobians(&avg, &t).unwrap();
+    let sim = Simulator::new(&v, SimSettings::default()).unwrap();
+    let start = sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs);
+    let h = || Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL));
+    let bw = haltere_flight::hold::HoldBandwidths::default();
+    let hold = haltere_flight::hold::HoldController::design(&v, &t, &jac, bw, &start);
+    let spec = |hold| RunSpec {
+        initial: from_vec(&start),
+        base_inputs: t.inputs,
+        trim_velocity_m_s: Vector3::zeros(),
+        excitations: &[],
+        haltere: h(),
+        hold,
+        duration_s: 3.0,
+    };
+    let free = sim.run(spec(None), |_| true).unwrap();
+    let held = sim.run(spec(Some(hold)), |_| true).unwrap();
+    let mean_at = |r: &Record, at: f64, i: usize| {
+        r.strokes
+            .iter()
+            .find(|s| s.t_s >= at)
+            .map(|s| s.mean[i])
+            .unwrap()
+    };
+    let w_free = mean_at(&free, 2.5, W);
+    let bias = -jac.a[W][W] * w_free;
+    let offset = bias / bw.heave_rad_s.powi(2);
+    let z0 = start[11];
+    let err_held = mean_at(&held, 2.9, 11) - z0;
+    assert!(w_free.abs() > 1e-4, "free climb rate {w_free}");
+    assert!(
+        err_held.abs() < 1.1 * offset.abs(),
+        "{err_held} vs {offset}"
+    );
+    let drift_free = mean_at(&free, 2.9, 11) - mean_at(&free, 1.9, 11);
+    let drift_held = mean_at(&held, 2.9, 11) - mean_at(&held, 1.9, 11);
+    assert!(
+        drift_held.abs() < 0.1 * drift_free.abs(),
+        "{drift_held} vs {drift_free}"
+    );
+    assert!(held.channels.contains(&Input::F));
+    for s in &held.strokes {
+        assert_eq!(s.sweep.get(Input::F), 0.0);
+        let k = s.kinematic.get(Input::F) - t.inputs.get(Input::F);
+        assert!((k - s.command.get(Input::F)).abs() < 1e-9 * t.inputs.get(Input::F));
+    }
+}
+
+/// Returning false from the progress callback stops the run after that stroke, with the
+/// record kept and marked incomplete (this is how Ctrl-C stops `haltere simulate`).
+#[test]
+fn a_stopped_run_keeps_its_record_marked_incomplete() {
+    let v = Vehicle::load("drosophila-male").unwrap();
+    let (_, t) = trimmed(&v, AeroOptions::default());
+    let sim = Simulator::new(&v, SimSettings::default()).unwrap();
+    let mut calls = 0;
+    let rec = sim
+        .run(
+            RunSpec {
+                initial: trim_state(&t),
+                base_inputs: t.inputs,
+                trim_velocity_m_s: Vector3::zeros(),
+                excitations: &[],
+                haltere: None,
+                hold: None,
+                duration_s: 1.0,
+            },
+            |_| {
+                calls += 1;
+                calls < 5
+            },
+        )
+        .unwrap();
+    assert!(!rec.complete);
+    assert_eq!(rec.strokes.len(), 5);
+    let n = SimSettings::default().steps_per_wingbeat;
+    assert_eq!(rec.t_s.len(), 5 * n + 1);
+    let csv = rec.to_csv();
+    assert_eq!(csv.lines().count(), 5 * n + 2);
+    assert!(csv.starts_with("t_s,u_mps,v_mps,w_mps,p_radps,q_radps,r_radps,phi_rad,theta_rad"));
+}
