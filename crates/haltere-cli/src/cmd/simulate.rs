@@ -83,6 +83,20 @@ fn axes(names: &[String]) -> Result<HaltereAxes> {
 
 /// Runs `haltere simulate`.
 pub fn run(args: &Args) -> Result<()> {
+    // Refuse before simulating, not after, when an output exists and --force is not given.
+    let json_path = args.output.with_extension("json");
+    if !args.force {
+        for p in [Some(&args.output), Some(&json_path), args.strokes.as_ref()]
+            .into_iter()
+            .flatten()
+        {
+            anyhow::ensure!(
+                !p.exists(),
+                "{} already exists; pass --force to overwrite it",
+                p.display()
+            );
+        }
+    }
     let vehicle = args.flight.vehicle()?;
     let avg = Averager::new(&vehicle, args.flight.settings())?;
     let trim = args.flight.trim(&avg)?;
@@ -219,7 +233,6 @@ pub fn run(args: &Args) -> Result<()> {
         "columns": record.csv_headers(),
     });
     write_new_file(&args.output, &record.to_csv(), args.force)?;
-    let json_path = args.output.with_extension("json");
     write_new_file(
         &json_path,
         &serde_json::to_string_pretty(&meta)?,
