@@ -31,6 +31,10 @@ enum Command {
     Digitize(cmd::digitize::Args),
     /// Reduce digitized angles: wingbeat averaging and kinematic-program fits.
     Kinematics(cmd::kinematics::Args),
+    /// Time history of the within-stroke model with haltere and hold loops and excitations.
+    Simulate(cmd::simulate::Args),
+    /// Floquet multipliers of the hover orbit beside the averaged model's exp(lambda T).
+    Floquet(cmd::floquet::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -42,6 +46,8 @@ fn main() -> std::process::ExitCode {
         Command::Reach(args) => cmd::reach::run(&args),
         Command::Digitize(a) => cmd::digitize::run(&a),
         Command::Kinematics(a) => cmd::kinematics::run(&a),
+        Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Floquet(args) => cmd::floquet::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

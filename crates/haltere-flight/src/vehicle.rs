@@ -146,8 +146,11 @@ pub struct HaltereSpec {
     pub yaw_rate_to_differential_stroke_plane: f64,
     /// Low corner of the haltere band-pass, Hz.
     pub band_low_hz: f64,
-    /// High corner of the haltere band-pass, Hz.
+    /// High corner of the haltere band-pass, Hz. The filter runs at the stroke rate, so the
+    /// corner must lie below half the nominal flapping frequency.
     pub band_high_hz: f64,
+    /// Number of first-order sections at each corner of the band-pass (1 to 4).
+    pub filter_order: u32,
 }
 
 /// Which collective input balances heave, and which balances pitch.
@@ -535,8 +538,16 @@ impl Vehicle {
             "haltere.band_high_hz",
             hs.band_high_hz,
             hs.band_low_hz,
-            inf,
+            0.5 * k.frequency_hz,
             false,
+        )?;
+        check(
+            p,
+            "haltere.filter_order",
+            f64::from(hs.filter_order),
+            1.0,
+            4.0,
+            true,
         )?;
 
         // Inertia into S: S is reached from the body axes by pitching through chi about y.
@@ -843,13 +854,24 @@ mod tests {
                 "[-1, 1]",
             ),
             ("haltere.band_low_hz", -1.0, "-1", "[0, inf]"),
-            ("haltere.band_high_hz", 0.05, "0.05", "(0.1, inf)"),
+            ("haltere.band_high_hz", 0.05, "0.05", "(0.1, 100)"),
+            ("haltere.band_high_hz", 150.0, "150", "(0.1, 100)"),
         ];
         for &(key, bad, shown, allowed) in cases {
             let e = rejected(&with_value(key, Float(bad)));
             assert!(e.starts_with("vehicles/test.toml: "), "{key}: {e}");
             assert!(e.contains(&format!("{key} = {shown} ")), "{key}: {e}");
             assert!(e.contains(allowed), "{key}: {e} should say {allowed}");
+        }
+        for order in [0, 5] {
+            let e = rejected(&with_value(
+                "haltere.filter_order",
+                toml::Value::Integer(order),
+            ));
+            assert!(
+                e.contains(&format!("haltere.filter_order = {order} ")) && e.contains("[1, 4]"),
+                "{e}"
+            );
         }
         // The other programs' parameters.
         let mut stretched = toml::Table::new();

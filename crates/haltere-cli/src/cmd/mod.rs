@@ -3,7 +3,9 @@
 pub mod analyze;
 pub mod digitize;
 pub mod flight_args;
+pub mod floquet;
 pub mod kinematics;
 pub mod linearize;
 pub mod reach;
+pub mod simulate;
 pub mod trim;
