@@ -1,0 +1,22 @@
+//! Frequency-domain system identification in the tradition of CIFER (Tischler and Remple,
+//! *Aircraft and Rotorcraft System Identification*, 2nd ed., AIAA 2012): from recorded
+//! input/output time histories to a structured state-space model with error bounds.
+//!
+//! The chain, one module per step:
+//! - [`signal`]: excitation (sweeps, doublets, 3-2-1-1, steps) and decimation;
+//! - [`sim`]: exact sampled-data simulation of linear models (test data, verification);
+//! - [`spectra`]: auto- and cross-spectral densities by overlapped tapered windows, on an FFT
+//!   grid or at chosen frequencies by chirp z-transform, and the multi-window composite;
+//! - [`frf`]: SISO and conditioned MIMO frequency responses with (partial) coherence and
+//!   random-error estimates;
+//!
+//! It knows nothing of insects. Frequencies are in rad/s unless a name ends in `_hz`;
+//! responses are indexed (output, input, frequency).
+
+pub mod error;
+pub mod frf;
+pub mod signal;
+pub mod sim;
+pub mod spectra;
+
+pub use error::SysidError;

@@ -1,0 +1,565 @@
+//! Auto- and cross-spectral densities by Welch's method (overlapped, tapered, averaged
+//! segments; Welch, IEEE Trans. Audio Electroacoust. 15(2), 1967), evaluated on the FFT grid
+//! or at a uniform grid of chosen frequencies by chirp z-transform (Rabiner, Schafer and
+//! Rader, Bell Syst. Tech. J. 48, 1969; Bluestein's algorithm), and the multi-window
+//! composite of CIFER (Tischler and Remple 2012, sec 7.8).
+//!
+//! # Scaling
+//! One-sided spectral density, as SciPy's `signal.csd(..., scaling="density")`:
+//! `G_xy(f) = (2 / (fs sum_n w_n^2)) mean_segments conj(X(f)) Y(f)`, where `X` is the DFT of
+//! the mean-removed, windowed segment. The factor 2 is not applied at 0 Hz and at the
+//! Nyquist frequency. Units: `[x][y] / Hz`; `int_0^{fs/2} G_xx df` is the variance of `x`.
+//! The window is the periodic Hann window.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use num_complex::Complex64;
+use realfft::RealFftPlanner;
+use rustfft::{Fft, FftPlanner};
+
+use crate::SysidError;
+use crate::error::check_finite;
+
+/// Where spectra are evaluated.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum FreqGrid {
+    /// The FFT grid of the segment: `k fs / L`, `k = 0 ..= L/2`.
+    Fft,
+    /// `count` uniformly spaced frequencies from `f_start_hz` to `f_end_hz` inclusive,
+    /// computed by chirp z-transform. Any spacing can be chosen, independent of the segment
+    /// length, so that windows of different lengths share one grid.
+    Czt {
+        /// First frequency.
+        f_start_hz: f64,
+        /// Last frequency.
+        f_end_hz: f64,
+        /// Number of frequencies (>= 2).
+        count: usize,
+    },
+}
+
+/// Segmenting for Welch's method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Welch {
+    /// Segment (window) length in samples.
+    pub segment_len: usize,
+    /// Samples shared by consecutive segments (`0 ..< segment_len`).
+    pub overlap_len: usize,
+}
+
+impl Welch {
+    /// A window of `window_s` seconds at `fs_hz` with overlap fraction `overlap` (CIFER uses
+    /// 0.8 with Hann windows; SciPy's default is 0.5).
+    ///
+    /// # Errors
+    /// [`SysidError::OutOfRange`] for a window under 4 samples or overlap outside [0, 0.95].
+    pub fn from_seconds(window_s: f64, overlap: f64, fs_hz: f64) -> Result<Self, SysidError> {
+        let segment_len = (window_s * fs_hz).round();
+        if !(segment_len >= 4.0 && segment_len.is_finite()) {
+            return Err(SysidError::OutOfRange {
+                field: "window_s",
+                value: window_s,
+                allowed: "at least 4 samples",
+            });
+        }
+        if !(0.0..=0.95).contains(&overlap) {
+            return Err(SysidError::OutOfRange {
+                field: "overlap",
+                value: overlap,
+                allowed: "[0, 0.95]",
+            });
+        }
+        let segment_len = segment_len as usize;
+        Ok(Self {
+            segment_len,
+            overlap_len: (overlap * segment_len as f64).round() as usize,
+        })
+    }
+
+    /// Number of whole segments in a record of `n` samples.
+    pub fn segments(&self, n: usize) -> usize {
+        if n < self.segment_len {
+            0
+        } else {
+            (n - self.segment_len) / (self.segment_len - self.overlap_len) + 1
+        }
+    }
+}
+
+/// A spectral matrix over frequency: `G[i][j](f)` between every pair of channels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectralMatrix {
+    /// The frequencies.
+    pub freq_hz: Vec<f64>,
+    /// Number of channels.
+    pub channels: usize,
+    /// `G` stored frequency-major: entry `(k, i, j)` at `k c^2 + i c + j`.
+    pub g: Vec<Complex64>,
+    /// Number of averaged segments at each frequency (fractional for a composite).
+    pub averages: Vec<f64>,
+    /// The window length(s) in seconds that made the estimate.
+    pub window_s: Vec<f64>,
+}
+
+impl SpectralMatrix {
+    /// `G_ij` at frequency index `k` (`conj(X_i) X_j`, so `G_ji = conj(G_ij)`).
+    pub fn at(&self, k: usize, i: usize, j: usize) -> Complex64 {
+        let c = self.channels;
+        self.g[k * c * c + i * c + j]
+    }
+
+    /// Ordinary coherence `|G_ij|^2 / (G_ii G_jj)` at frequency index `k` (eq 3.28 of
+    /// Faruque 2011; Bendat and Piersol 2010, eq 9.63).
+    pub fn coherence(&self, k: usize, i: usize, j: usize) -> f64 {
+        let gii = self.at(k, i, i).re;
+        let gjj = self.at(k, j, j).re;
+        if gii <= 0.0 || gjj <= 0.0 {
+            0.0
+        } else {
+            (self.at(k, i, j).norm_sqr() / (gii * gjj)).min(1.0)
+        }
+    }
+}
+
+/// Periodic Hann window of length `n` (SciPy's `get_window("hann", n)`).
+pub fn hann(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos())
+        .collect()
+}
+
+/// A planned chirp z-transform: `X_k = sum_n x_n exp(-2 pi i (f0 + k df) n / fs)` for
+/// `k = 0 .. count`, computed by Bluestein's identity `n k = (n^2 + k^2 - (k - n)^2) / 2` as
+/// one convolution of FFT length `L >= n + count - 1`.
+pub struct Czt {
+    n: usize,
+    count: usize,
+    pre: Vec<Complex64>,
+    post: Vec<Complex64>,
+    filter_fft: Vec<Complex64>,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+}
+
+impl std::fmt::Debug for Czt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Czt {{ n: {}, count: {} }}", self.n, self.count)
+    }
+}
+
+impl Czt {
+    /// Plans the transform of `n` samples at `fs_hz` onto `count` frequencies
+    /// `f0_hz + k df_hz`.
+    pub fn new(n: usize, fs_hz: f64, f0_hz: f64, df_hz: f64, count: usize) -> Self {
+        let l = (n + count - 1).next_power_of_two();
+        // exp(-i pi df/fs m^2): reduce m^2 modulo the period 2 fs/df only through f64; m^2
+        // stays below 2^53 for any realistic record, so the angle is exact to rounding.
+        let chirp = |m: f64| {
+            let ang = -PI * df_hz / fs_hz * m * m;
+            Complex64::new(ang.cos(), ang.sin())
+        };
+        let pre = (0..n)
+            .map(|i| {
+                let a = -2.0 * PI * f0_hz / fs_hz * i as f64;
+                Complex64::new(a.cos(), a.sin()) * chirp(i as f64)
+            })
+            .collect();
+        let post = (0..count).map(|k| chirp(k as f64)).collect();
+        let mut filter = vec![Complex64::new(0.0, 0.0); l];
+        for (m, slot) in filter.iter_mut().enumerate().take(count) {
+            *slot = chirp(m as f64).conj();
+        }
+        for m in 1..n {
+            filter[l - m] = chirp(m as f64).conj();
+        }
+        let mut planner = FftPlanner::new();
+        let fwd = planner.plan_fft_forward(l);
+        let inv = planner.plan_fft_inverse(l);
+        fwd.process(&mut filter);
+        Self {
+            n,
+            count,
+            pre,
+            post,
+            filter_fft: filter,
+            fwd,
+            inv,
+        }
+    }
+
+    /// Transforms `x` (length `n`) into `out` (length `count`); `work` is scratch of the FFT
+    /// length (resized as needed).
+    pub fn apply(&self, x: &[f64], work: &mut Vec<Complex64>, out: &mut [Complex64]) {
+        let l = self.filter_fft.len();
+        work.clear();
+        work.extend(x.iter().zip(&self.pre).map(|(v, p)| p * v));
+        work.resize(l, Complex64::new(0.0, 0.0));
+        self.fwd.process(work);
+        for (w, f) in work.iter_mut().zip(&self.filter_fft) {
+            *w *= f;
+        }
+        self.inv.process(work);
+        let scale = 1.0 / l as f64;
+        for (k, o) in out.iter_mut().enumerate().take(self.count) {
+            *o = work[k] * self.post[k] * scale;
+        }
+    }
+}
+
+/// The spectral matrix of `channels` (equal-length records sampled at `fs_hz`) by Welch's
+/// method, on `grid`.
+///
+/// # Errors
+/// [`SysidError::Length`] for records of unequal length, [`SysidError::NotFinite`] for bad
+/// samples, [`SysidError::RecordTooShort`] when not even one segment fits, and
+/// [`SysidError::OutOfRange`] for a bad grid.
+pub fn spectral_matrix(
+    channels: &[&[f64]],
+    fs_hz: f64,
+    welch: Welch,
+    grid: &FreqGrid,
+) -> Result<SpectralMatrix, SysidError> {
+    let c = channels.len();
+    let n = channels.first().map_or(0, |x| x.len());
+    for (i, x) in channels.iter().enumerate() {
+        if x.len() != n {
+            return Err(SysidError::Length {
+                signal: format!("channel {i}"),
+                expected: n,
+                found: x.len(),
+            });
+        }
+        check_finite(&format!("channel {i}"), x)?;
+    }
+    let len = welch.segment_len;
+    if welch.overlap_len >= len {
+        return Err(SysidError::OutOfRange {
+            field: "overlap_len",
+            value: welch.overlap_len as f64,
+            allowed: "[0, segment_len)",
+        });
+    }
+    let segments = welch.segments(n);
+    if segments == 0 {
+        return Err(SysidError::RecordTooShort {
+            record_s: n as f64 / fs_hz,
+            window_s: len as f64 / fs_hz,
+        });
+    }
+    let step = len - welch.overlap_len;
+    let window = hann(len);
+    let norm = 1.0 / (fs_hz * window.iter().map(|w| w * w).sum::<f64>());
+
+    enum Plan {
+        Fft(Arc<dyn realfft::RealToComplex<f64>>),
+        Czt(Czt),
+    }
+    let (freq_hz, plan) = match *grid {
+        FreqGrid::Fft => {
+            let freqs = (0..=len / 2)
+                .map(|k| k as f64 * fs_hz / len as f64)
+                .collect();
+            let fft = RealFftPlanner::<f64>::new().plan_fft_forward(len);
+            (freqs, Plan::Fft(fft))
+        }
+        FreqGrid::Czt {
+            f_start_hz,
+            f_end_hz,
+            count,
+        } => {
+            if count < 2 || !(f_start_hz >= 0.0 && f_end_hz > f_start_hz && f_end_hz <= fs_hz / 2.0)
+            {
+                return Err(SysidError::OutOfRange {
+                    field: "grid",
+                    value: f_end_hz,
+                    allowed: "0 <= f_start_hz < f_end_hz <= fs_hz / 2 and count >= 2",
+                });
+            }
+            let df = (f_end_hz - f_start_hz) / (count - 1) as f64;
+            let freqs = (0..count).map(|k| f_start_hz + k as f64 * df).collect();
+            (
+                freqs,
+                Plan::Czt(Czt::new(len, fs_hz, f_start_hz, df, count)),
+            )
+        }
+    };
+    let freq_hz: Vec<f64> = freq_hz;
+    let nf = freq_hz.len();
+    // One-sided factor: 2 except at DC and Nyquist.
+    let side: Vec<f64> = freq_hz
+        .iter()
+        .map(|&f| {
+            if f == 0.0 || (f - fs_hz / 2.0).abs() < 1e-12 * fs_hz {
+                1.0
+            } else {
+                2.0
+            }
+        })
+        .collect();
+
+    let mut g = vec![Complex64::new(0.0, 0.0); nf * c * c];
+    let mut seg = vec![0.0; len];
+    // Segment spectra, frequency-major (`k c + channel`) so the pair products run over
+    // contiguous memory.
+    let mut spec = vec![Complex64::new(0.0, 0.0); nf * c];
+    let mut one = vec![Complex64::new(0.0, 0.0); nf];
+    let mut work = Vec::new();
+    let mut fft_out = vec![Complex64::new(0.0, 0.0); len / 2 + 1];
+    let mut scratch = match &plan {
+        Plan::Fft(f) => f.make_scratch_vec(),
+        Plan::Czt(_) => Vec::new(),
+    };
+    for s in 0..segments {
+        let start = s * step;
+        for (ch, x) in channels.iter().enumerate() {
+            let part = &x[start..start + len];
+            let mean = part.iter().sum::<f64>() / len as f64;
+            for ((o, v), w) in seg.iter_mut().zip(part).zip(&window) {
+                *o = (v - mean) * w;
+            }
+            match &plan {
+                Plan::Fft(f) => {
+                    f.process_with_scratch(&mut seg, &mut fft_out, &mut scratch)
+                        .expect("buffer lengths come from the plan");
+                    one.copy_from_slice(&fft_out);
+                }
+                Plan::Czt(czt) => czt.apply(&seg, &mut work, &mut one),
+            }
+            for (k, v) in one.iter().enumerate() {
+                spec[k * c + ch] = *v;
+            }
+        }
+        for (gk, sk) in g.chunks_exact_mut(c * c).zip(spec.chunks_exact(c)) {
+            for i in 0..c {
+                let xi = sk[i].conj();
+                for j in i..c {
+                    gk[i * c + j] += xi * sk[j];
+                }
+            }
+        }
+    }
+    let scale = norm / segments as f64;
+    for (gk, side_k) in g.chunks_exact_mut(c * c).zip(&side) {
+        for i in 0..c {
+            for j in i..c {
+                let v = gk[i * c + j] * scale * side_k;
+                gk[i * c + j] = v;
+                gk[j * c + i] = v.conj();
+            }
+        }
+    }
+    Ok(SpectralMatrix {
+        freq_hz,
+        channels: c,
+        g,
+        averages: vec![segments as f64; nf],
+        window_s: vec![len as f64 / fs_hz],
+    })
+}
+
+/// Coherence is capped at this value when forming composite weights, so noise-free records
+/// (gamma^2 -> 1) still give finite weights.
+const COHERENCE_CAP: f64 = 0.999;
+
+/// Combines spectral matrices from several window lengths, all on the same grid, into one
+/// composite estimate (CIFER's COMPOSITE; Tischler and Remple 2012, sec 7.8).
+///
+/// At each frequency, window `w` receives the weight `1 / eps_w^2 = 2 n_w g2 / (1 - g2)`,
+/// the inverse squared random error of a frequency-response estimate (Bendat and Piersol
+/// 2010, eq 9.73), with `g2` the mean ordinary coherence over the pairs `(input i,
+/// channel j >= n_inputs)` (capped at 0.999) and `n_w` its number of averages. A window
+/// contributes only from two periods per window upward (`f >= 2 / T_w`), so long windows
+/// govern the low frequencies and short windows, with more averages, the high ones.
+///
+/// # Errors
+/// [`SysidError::Length`] when the matrices do not share a grid and channel count.
+pub fn composite(parts: &[SpectralMatrix], n_inputs: usize) -> Result<SpectralMatrix, SysidError> {
+    let first = parts.first().ok_or(SysidError::Length {
+        signal: "spectral matrices".into(),
+        expected: 1,
+        found: 0,
+    })?;
+    let (nf, c) = (first.freq_hz.len(), first.channels);
+    for p in parts {
+        if p.freq_hz != first.freq_hz || p.channels != c {
+            return Err(SysidError::Length {
+                signal: "composite grid".into(),
+                expected: nf,
+                found: p.freq_hz.len(),
+            });
+        }
+    }
+    let mut g = vec![Complex64::new(0.0, 0.0); nf * c * c];
+    let mut averages = vec![0.0; nf];
+    for k in 0..nf {
+        let f = first.freq_hz[k];
+        let weights: Vec<f64> = parts
+            .iter()
+            .map(|p| {
+                let t_w = p.window_s[0];
+                if f < 2.0 / t_w && p.window_s.len() == 1 {
+                    return 0.0;
+                }
+                let mut sum = 0.0;
+                let mut count = 0;
+                for i in 0..n_inputs.min(c) {
+                    for j in n_inputs..c {
+                        sum += p.coherence(k, i, j).min(COHERENCE_CAP);
+                        count += 1;
+                    }
+                }
+                let g2 = if count == 0 { 0.5 } else { sum / count as f64 };
+                2.0 * p.averages[k] * g2.max(1e-6) / (1.0 - g2)
+            })
+            .collect();
+        // Below every window's resolution limit, fall back to the longest window.
+        let total: f64 = weights.iter().sum();
+        let weights = if total > 0.0 {
+            weights.iter().map(|w| w / total).collect::<Vec<_>>()
+        } else {
+            let longest = parts
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.window_s[0].total_cmp(&b.1.window_s[0]))
+                .map_or(0, |(i, _)| i);
+            (0..parts.len())
+                .map(|i| if i == longest { 1.0 } else { 0.0 })
+                .collect()
+        };
+        for (p, w) in parts.iter().zip(&weights) {
+            if *w == 0.0 {
+                continue;
+            }
+            for e in 0..c * c {
+                g[k * c * c + e] += p.g[k * c * c + e] * *w;
+            }
+            averages[k] += w * p.averages[k];
+        }
+    }
+    Ok(SpectralMatrix {
+        freq_hz: first.freq_hz.clone(),
+        channels: c,
+        g,
+        averages,
+        window_s: parts.iter().flat_map(|p| p.window_s.clone()).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg_noise(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            })
+            .collect()
+    }
+
+    /// The CZT equals the direct DFT sum at the same frequencies (rounding-level agreement:
+    /// FFT error grows like eps log2(L) times the sum of |x|).
+    #[test]
+    fn czt_matches_direct_dft() {
+        let n = 301;
+        let x = lcg_noise(n, 7);
+        let (fs, f0, df, count) = (200.0, 1.3, 0.137, 97);
+        let czt = Czt::new(n, fs, f0, df, count);
+        let mut out = vec![Complex64::new(0.0, 0.0); count];
+        czt.apply(&x, &mut Vec::new(), &mut out);
+        let scale: f64 = x.iter().map(|v| v.abs()).sum();
+        for (k, o) in out.iter().enumerate() {
+            let f = f0 + k as f64 * df;
+            let direct: Complex64 = x
+                .iter()
+                .enumerate()
+                .map(|(i, v)| Complex64::from_polar(*v, -2.0 * PI * f * i as f64 / fs))
+                .sum();
+            assert!((o - direct).norm() < 1e-12 * scale, "{k}: {o} vs {direct}");
+        }
+    }
+
+    /// Parseval: on the FFT grid with one unoverlapped segment, `sum G_xx df` equals
+    /// `sum (w (x - mean))^2 / sum w^2 / n ... ` i.e. the windowed mean-square normalised by
+    /// the window power; for white noise it estimates the variance.
+    #[test]
+    fn parseval_and_density_scaling() {
+        let n = 4096;
+        let x = lcg_noise(n, 3);
+        let fs = 50.0;
+        let welch = Welch {
+            segment_len: n,
+            overlap_len: 0,
+        };
+        let sm = spectral_matrix(&[&x], fs, welch, &FreqGrid::Fft).expect("valid");
+        let df = fs / n as f64;
+        let integral: f64 = (0..sm.freq_hz.len()).map(|k| sm.at(k, 0, 0).re * df).sum();
+        let w = hann(n);
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let windowed: f64 = x
+            .iter()
+            .zip(&w)
+            .map(|(v, wi)| ((v - mean) * wi).powi(2))
+            .sum::<f64>()
+            / w.iter().map(|v| v * v).sum::<f64>();
+        // Exact identity (Parseval for the real FFT with one-sided doubling).
+        assert!((integral - windowed).abs() < 1e-10 * windowed);
+        // A sine of amplitude a at a bin centre: its density integrates to a^2 / 2.
+        let a = 1.7;
+        let s: Vec<f64> = (0..n)
+            .map(|i| a * (2.0 * PI * 100.0 * i as f64 / n as f64).sin())
+            .collect();
+        let sm = spectral_matrix(&[&s], fs, welch, &FreqGrid::Fft).expect("valid");
+        let power: f64 = (0..sm.freq_hz.len()).map(|k| sm.at(k, 0, 0).re * df).sum();
+        assert!((power - a * a / 2.0).abs() < 1e-9);
+    }
+
+    /// The CZT grid reproduces the FFT grid when asked for FFT-bin frequencies.
+    #[test]
+    fn czt_grid_matches_fft_grid() {
+        let n = 2000;
+        let x = lcg_noise(n, 11);
+        let y = lcg_noise(n, 12);
+        let fs = 100.0;
+        let welch = Welch::from_seconds(4.0, 0.5, fs).expect("valid");
+        let fft = spectral_matrix(&[&x, &y], fs, welch, &FreqGrid::Fft).expect("valid");
+        let df = fs / welch.segment_len as f64;
+        let grid = FreqGrid::Czt {
+            f_start_hz: df,
+            f_end_hz: 100.0 * df,
+            count: 100,
+        };
+        let czt = spectral_matrix(&[&x, &y], fs, welch, &grid).expect("valid");
+        for k in 0..100 {
+            for (i, j) in [(0, 0), (0, 1), (1, 1)] {
+                let (a, b) = (czt.at(k, i, j), fft.at(k + 1, i, j));
+                assert!((a - b).norm() < 1e-10 * fft.at(k + 1, i, i).re.max(1e-3));
+            }
+        }
+    }
+
+    #[test]
+    fn too_short_and_bad_samples_are_errors() {
+        let x = vec![0.0; 10];
+        let welch = Welch {
+            segment_len: 20,
+            overlap_len: 0,
+        };
+        assert!(matches!(
+            spectral_matrix(&[&x], 1.0, welch, &FreqGrid::Fft),
+            Err(SysidError::RecordTooShort { .. })
+        ));
+        let mut y = vec![0.0; 40];
+        y[5] = f64::NAN;
+        assert!(matches!(
+            spectral_matrix(&[&y], 1.0, welch, &FreqGrid::Fft),
+            Err(SysidError::NotFinite { index: 5, .. })
+        ));
+    }
+}
