@@ -14,9 +14,12 @@
 //! responses are indexed (output, input, frequency).
 
 pub mod error;
+pub mod fit;
 pub mod frf;
+pub mod identify;
 pub mod signal;
 pub mod sim;
 pub mod spectra;
+pub mod structure;
 
 pub use error::SysidError;

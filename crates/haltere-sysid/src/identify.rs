@@ -1,0 +1,139 @@
+//! The whole chain from a record to a fitted structure: multi-window spectra on a shared
+//! chirp z-transform grid, their composite, conditioned frequency responses, point
+//! selection, fit.
+
+use crate::SysidError;
+use crate::error::check_finite;
+use crate::fit::{self, FitResult, TfData};
+use crate::frf::{self, Frf};
+use crate::spectra::{self, FreqGrid, Welch};
+use crate::structure::Structure;
+
+/// Analysis settings; [`Settings::for_record`] gives CIFER-like defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Lowest fitted frequency.
+    pub min_hz: f64,
+    /// Highest fitted frequency.
+    pub max_hz: f64,
+    /// Window lengths, seconds (the longest at most half the record).
+    pub windows_s: Vec<f64>,
+    /// Window overlap fraction.
+    pub overlap: f64,
+    /// Frequencies on the composite grid.
+    pub grid_points: usize,
+    /// Coherence threshold for fitted points.
+    pub coherence_min: f64,
+    /// Points per transfer function, `n_w`.
+    pub points: usize,
+}
+
+impl Settings {
+    /// Defaults for a record of `record_s` seconds and a band: five windows geometrically
+    /// spaced from half the record down by a factor of 8 (CIFER practice: the longest
+    /// window at most half the record), overlap 0.8, a grid spacing of a quarter of the
+    /// longest window's bin, `gamma^2 >= 0.6`, `n_w = 20`.
+    pub fn for_record(record_s: f64, min_hz: f64, max_hz: f64) -> Self {
+        let longest = record_s / 2.0;
+        let windows_s = (0..5)
+            .map(|i| longest * 8f64.powf(-(i as f64) / 4.0))
+            .collect();
+        let grid_points = (((max_hz - min_hz) * 4.0 * longest).ceil() as usize + 1).clamp(50, 4000);
+        Self {
+            min_hz,
+            max_hz,
+            windows_s,
+            overlap: 0.8,
+            grid_points,
+            coherence_min: 0.6,
+            points: 20,
+        }
+    }
+}
+
+/// A uniformly sampled record, channels by name order of the structure.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// Sample rate.
+    pub fs_hz: f64,
+    /// Input time histories, one per structure input.
+    pub inputs: Vec<Vec<f64>>,
+    /// Output time histories, one per structure output.
+    pub outputs: Vec<Vec<f64>>,
+}
+
+/// Composite conditioned frequency responses of every output to every input.
+///
+/// # Errors
+/// [`SysidError::RecordTooShort`] when the longest window exceeds half the record,
+/// [`SysidError::OutOfRange`] for a band above Nyquist, and spectral/response errors.
+pub fn responses(record: &Record, settings: &Settings) -> Result<Frf, SysidError> {
+    let fs = record.fs_hz;
+    let channels: Vec<&[f64]> = record
+        .inputs
+        .iter()
+        .chain(&record.outputs)
+        .map(Vec::as_slice)
+        .collect();
+    for (k, c) in channels.iter().enumerate() {
+        check_finite(&format!("channel {k}"), c)?;
+    }
+    let n = channels.first().map_or(0, |c| c.len());
+    let record_s = n as f64 / fs;
+    let longest = settings.windows_s.iter().copied().fold(0.0, f64::max);
+    if 2.0 * longest > record_s {
+        return Err(SysidError::RecordTooShort {
+            record_s,
+            window_s: longest,
+        });
+    }
+    if settings.max_hz > fs / 2.0 {
+        return Err(SysidError::OutOfRange {
+            field: "band.max_hz",
+            value: settings.max_hz,
+            allowed: "at most the Nyquist frequency of the (decimated) record",
+        });
+    }
+    let grid = FreqGrid::Czt {
+        f_start_hz: settings.min_hz,
+        f_end_hz: settings.max_hz,
+        count: settings.grid_points.max(2),
+    };
+    let parts = settings
+        .windows_s
+        .iter()
+        .map(|&w| {
+            let welch = Welch::from_seconds(w, settings.overlap, fs)?;
+            spectra::spectral_matrix(&channels, fs, welch, &grid)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let comp = spectra::composite(&parts, record.inputs.len())?;
+    frf::mimo(&comp, record.inputs.len())
+}
+
+/// Selected points of every transfer function (and the pairs skipped for lack of
+/// coherence).
+pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Vec<SysidError>) {
+    fit::select(
+        frf,
+        settings.min_hz,
+        settings.max_hz,
+        settings.coherence_min,
+        settings.points,
+        (&s.outputs, &s.inputs),
+    )
+}
+
+/// Responses, selection and fit in one call.
+///
+/// # Errors
+/// As [`responses`] and [`fit::fit`].
+pub fn identify(
+    record: &Record,
+    s: &Structure,
+    settings: &Settings,
+) -> Result<FitResult, SysidError> {
+    let frf = responses(record, settings)?;
+    let (data, _) = points(&frf, s, settings);
+    fit::fit(s, &data)
+}

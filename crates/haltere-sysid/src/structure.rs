@@ -1,0 +1,544 @@
+//! Model structure: which entries of A and B, and which input delays, are free, fixed or
+//! tied, and the structure file that says so.
+//!
+//! In the file, a number is a fixed entry and a string is a parameter symbol; the same symbol
+//! in several places ties them to one parameter, and a leading `-` ties with opposite sign
+//! (`"-Xu"`). Outputs are states, matched by name.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use faer::Mat;
+use haltere_lti::StateSpace;
+use serde::Deserialize;
+
+use crate::SysidError;
+
+/// One entry of A, B or the delay vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Entry {
+    /// A fixed value.
+    Fixed(f64),
+    /// `sign * theta[index]`.
+    Param {
+        /// Index into the parameter vector.
+        index: usize,
+        /// `+1` or `-1`.
+        sign: f64,
+    },
+}
+
+impl Entry {
+    /// The entry's value for parameters `theta`.
+    pub fn value(&self, theta: &[f64]) -> f64 {
+        match *self {
+            Entry::Fixed(v) => v,
+            Entry::Param { index, sign } => sign * theta[index],
+        }
+    }
+}
+
+/// A structured linear model: `x' = A(theta) x + B(theta) u(t - tau(theta))`, outputs a
+/// selection of the states.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structure {
+    /// State names.
+    pub states: Vec<String>,
+    /// Input names.
+    pub inputs: Vec<String>,
+    /// Measured outputs (each a state name).
+    pub outputs: Vec<String>,
+    /// A entries, row-major, n x n.
+    pub a: Vec<Vec<Entry>>,
+    /// B entries, n x m.
+    pub b: Vec<Vec<Entry>>,
+    /// Input delays in seconds, one per input.
+    pub delays: Vec<Entry>,
+    /// Parameter names, in parameter-vector order.
+    pub params: Vec<String>,
+    /// Starting values, one per parameter.
+    pub start: Vec<f64>,
+}
+
+/// A matrix entry as written in the file: a number (fixed) or a symbol (free).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum RawEntry {
+    /// Fixed value.
+    Number(f64),
+    /// Fixed integer value (TOML `0`).
+    Integer(i64),
+    /// Parameter symbol, optionally with a leading `-`.
+    Symbol(String),
+}
+
+/// Turns one raw entry (field name, entry, start-model value) into an [`Entry`].
+type EntryParser<'a> = dyn FnMut(String, &RawEntry, Option<f64>) -> Result<Entry, SysidError> + 'a;
+
+impl Structure {
+    /// Builds a structure from raw entries; symbols get parameter indices in order of first
+    /// appearance (A row-major, then B, then delays), starting values from `start`, else
+    /// from `start_model` (the value at the symbol's first position), else an error.
+    ///
+    /// # Errors
+    /// [`SysidError::Structure`] naming the field for shapes, unknown outputs, bad symbols
+    /// and missing starting values.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_raw(
+        states: Vec<String>,
+        inputs: Vec<String>,
+        outputs: Vec<String>,
+        a: &[Vec<RawEntry>],
+        b: &[Vec<RawEntry>],
+        delays: &BTreeMap<String, RawEntry>,
+        start: &BTreeMap<String, f64>,
+        start_model: Option<&StateSpace>,
+    ) -> Result<Self, SysidError> {
+        let n = states.len();
+        let err = |field: String, message: String| SysidError::Structure { field, message };
+        for o in &outputs {
+            if !states.contains(o) {
+                return Err(err(
+                    "data.outputs".into(),
+                    format!("output {o:?} is not a model state; states are {states:?}"),
+                ));
+            }
+        }
+        let mut params: Vec<String> = Vec::new();
+        let mut first_value: Vec<Option<f64>> = Vec::new();
+        let mut parse = |field: String,
+                         raw: &RawEntry,
+                         model_value: Option<f64>|
+         -> Result<Entry, SysidError> {
+            match raw {
+                RawEntry::Number(v) if v.is_finite() => Ok(Entry::Fixed(*v)),
+                RawEntry::Number(v) => Err(err(field, format!("{v} is not finite"))),
+                RawEntry::Integer(v) => Ok(Entry::Fixed(*v as f64)),
+                RawEntry::Symbol(s) => {
+                    let (sign, name) = match s.strip_prefix('-') {
+                        Some(rest) => (-1.0, rest.trim()),
+                        None => (1.0, s.trim()),
+                    };
+                    let ok = name
+                        .chars()
+                        .next()
+                        .is_some_and(|c| c.is_alphabetic() || c == '_')
+                        && name.chars().all(|c| c.is_alphanumeric() || c == '_');
+                    if !ok {
+                        return Err(err(
+                            field,
+                            format!(
+                                "{s:?} is neither a number nor a symbol [A-Za-z_][A-Za-z0-9_]*"
+                            ),
+                        ));
+                    }
+                    let index = match params.iter().position(|p| p == name) {
+                        Some(i) => i,
+                        None => {
+                            params.push(name.to_string());
+                            first_value.push(model_value.map(|v| sign * v));
+                            params.len() - 1
+                        }
+                    };
+                    Ok(Entry::Param { index, sign })
+                }
+            }
+        };
+        // The start model's value at (state row, state-or-input column), matched by name.
+        let model_at = |is_b: bool, row: &str, col: &str| -> Option<f64> {
+            let sm = start_model?;
+            let r = sm.states.iter().position(|s| s == row)?;
+            if is_b {
+                let c = sm.inputs.iter().position(|s| s == col)?;
+                Some(sm.b[(r, c)])
+            } else {
+                let c = sm.states.iter().position(|s| s == col)?;
+                Some(sm.a[(r, c)])
+            }
+        };
+        let parse_matrix = |name: &str,
+                            raw: &[Vec<RawEntry>],
+                            cols: &[String],
+                            parse: &mut EntryParser<'_>|
+         -> Result<Vec<Vec<Entry>>, SysidError> {
+            if raw.len() != n {
+                return Err(err(
+                    format!("model.{name}"),
+                    format!("has {} rows, expected {n} (one per state)", raw.len()),
+                ));
+            }
+            raw.iter()
+                .enumerate()
+                .map(|(r, row)| {
+                    if row.len() != cols.len() {
+                        return Err(err(
+                            format!("model.{name}[{r}]"),
+                            format!("has {} entries, expected {}", row.len(), cols.len()),
+                        ));
+                    }
+                    row.iter()
+                        .enumerate()
+                        .map(|(c, e)| {
+                            let mv = model_at(name == "B", &states[r], &cols[c]);
+                            parse(format!("model.{name}[{r}][{c}]"), e, mv)
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let a_e = parse_matrix("A", a, &states, &mut parse)?;
+        let b_e = parse_matrix("B", b, &inputs, &mut parse)?;
+        for key in delays.keys() {
+            if !inputs.contains(key) {
+                return Err(err(
+                    format!("model.delays.{key}"),
+                    format!("is not an input; inputs are {inputs:?}"),
+                ));
+            }
+        }
+        let delays_e = inputs
+            .iter()
+            .map(|u| match delays.get(u) {
+                Some(raw) => parse(format!("model.delays.{u}"), raw, Some(0.0)),
+                None => Ok(Entry::Fixed(0.0)),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for key in start.keys() {
+            if !params.contains(key) {
+                return Err(err(
+                    format!("model.start.{key}"),
+                    format!("is not a parameter of the structure; parameters are {params:?}"),
+                ));
+            }
+        }
+        let start_v = params
+            .iter()
+            .zip(&first_value)
+            .map(|(p, fv)| {
+                start.get(p).copied().or(*fv).ok_or_else(|| {
+                    err(
+                        format!("model.start.{p}"),
+                        "no starting value (give one in model.start or a start_model file)".into(),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            states,
+            inputs,
+            outputs,
+            a: a_e,
+            b: b_e,
+            delays: delays_e,
+            params,
+            start: start_v,
+        })
+    }
+
+    /// The model for parameters `theta`, outputs the measured states.
+    ///
+    /// # Errors
+    /// [`SysidError::Model`] if a value is not finite.
+    pub fn model(&self, theta: &[f64]) -> Result<StateSpace, SysidError> {
+        let (n, m, p) = (self.states.len(), self.inputs.len(), self.outputs.len());
+        let a = Mat::from_fn(n, n, |i, j| self.a[i][j].value(theta));
+        let b = Mat::from_fn(n, m, |i, j| self.b[i][j].value(theta));
+        let c = Mat::from_fn(p, n, |i, j| {
+            if self.outputs[i] == self.states[j] {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        Ok(StateSpace::with_outputs(
+            a,
+            b,
+            c,
+            Mat::zeros(p, m),
+            self.states.clone(),
+            self.inputs.clone(),
+            self.outputs.clone(),
+        )?)
+    }
+
+    /// Input delays in seconds for parameters `theta`.
+    pub fn delays_s(&self, theta: &[f64]) -> Vec<f64> {
+        self.delays.iter().map(|d| d.value(theta)).collect()
+    }
+
+    /// Index of each output in the state vector.
+    pub fn output_states(&self) -> Vec<usize> {
+        self.outputs
+            .iter()
+            .map(|o| {
+                self.states
+                    .iter()
+                    .position(|s| s == o)
+                    .expect("outputs are checked to be states at construction")
+            })
+            .collect()
+    }
+
+    /// The structure with parameter `name` fixed at `value` (removed from the parameter
+    /// vector); used by structure reduction (value 0: the derivative is dropped).
+    pub fn fixed(&self, name: &str, value: f64) -> Self {
+        let Some(k) = self.params.iter().position(|p| p == name) else {
+            return self.clone();
+        };
+        let remap = |e: &Entry| match *e {
+            Entry::Param { index, sign } if index == k => Entry::Fixed(sign * value),
+            Entry::Param { index, sign } if index > k => Entry::Param {
+                index: index - 1,
+                sign,
+            },
+            other => other,
+        };
+        let mut s = self.clone();
+        s.a = self
+            .a
+            .iter()
+            .map(|r| r.iter().map(remap).collect())
+            .collect();
+        s.b = self
+            .b
+            .iter()
+            .map(|r| r.iter().map(remap).collect())
+            .collect();
+        s.delays = self.delays.iter().map(remap).collect();
+        s.params.remove(k);
+        s.start.remove(k);
+        s
+    }
+}
+
+/// The `[data]` table: which CSV columns are time, inputs and outputs.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataSection {
+    /// Time column (seconds).
+    pub time: String,
+    /// Input columns.
+    pub inputs: Vec<String>,
+    /// Output columns (each a model state).
+    pub outputs: Vec<String>,
+    /// Decimation factor to the analysis rate (default 1).
+    #[serde(default)]
+    pub decimate: Option<usize>,
+}
+
+/// The `[band]` table.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandSection {
+    /// Lowest fitted frequency.
+    pub min_hz: f64,
+    /// Highest fitted frequency.
+    pub max_hz: f64,
+}
+
+/// The optional `[windows]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowsSection {
+    /// Window lengths in seconds (default: five lengths from the record length / 2 down by
+    /// a factor of 8, geometric).
+    #[serde(default)]
+    pub seconds: Option<Vec<f64>>,
+    /// Overlap fraction (default 0.8, CIFER's).
+    #[serde(default)]
+    pub overlap: Option<f64>,
+    /// Frequencies on the composite grid (default 400).
+    #[serde(default)]
+    pub points: Option<usize>,
+}
+
+/// The optional `[fit]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSection {
+    /// Coherence threshold (default 0.6).
+    #[serde(default)]
+    pub coherence_min: Option<f64>,
+    /// Points per transfer function (default 20).
+    #[serde(default)]
+    pub points: Option<usize>,
+}
+
+/// The `[model]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    /// State names.
+    pub states: Vec<String>,
+    /// Input names (the data inputs, in any order).
+    pub inputs: Vec<String>,
+    /// A, rows of numbers and symbols.
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<RawEntry>>,
+    /// B, rows of numbers and symbols.
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<RawEntry>>,
+    /// Input delays in seconds by input name (number or symbol).
+    #[serde(default)]
+    pub delays: BTreeMap<String, RawEntry>,
+    /// Starting values by symbol.
+    #[serde(default)]
+    pub start: BTreeMap<String, f64>,
+    /// A model file (relative to the structure file) giving starting values for symbols
+    /// not in `start`.
+    #[serde(default)]
+    pub start_model: Option<PathBuf>,
+}
+
+/// A whole structure file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureFile {
+    /// Columns.
+    pub data: DataSection,
+    /// Fitted band.
+    pub band: BandSection,
+    /// Windows.
+    #[serde(default)]
+    pub windows: Option<WindowsSection>,
+    /// Fit settings.
+    #[serde(default)]
+    pub fit: Option<FitSection>,
+    /// The model structure.
+    pub model: ModelSection,
+}
+
+impl StructureFile {
+    /// Parses structure-file text; `base` is the folder relative paths are taken from.
+    ///
+    /// # Errors
+    /// [`SysidError::Structure`] for TOML errors, unknown fields, a bad band, inputs that do
+    /// not match the data, or structure errors; model-file errors for `start_model`.
+    pub fn parse(text: &str, base: &Path) -> Result<(Self, Structure), SysidError> {
+        let f: StructureFile = toml::from_str(text).map_err(|e| SysidError::Structure {
+            field: "file".into(),
+            message: e.to_string(),
+        })?;
+        let band = f.band;
+        if !(band.min_hz > 0.0 && band.max_hz > band.min_hz && band.max_hz.is_finite()) {
+            return Err(SysidError::Structure {
+                field: "band".into(),
+                message: format!(
+                    "min_hz = {}, max_hz = {}: need 0 < min_hz < max_hz",
+                    band.min_hz, band.max_hz
+                ),
+            });
+        }
+        let mut sorted_model = f.model.inputs.clone();
+        let mut sorted_data = f.data.inputs.clone();
+        sorted_model.sort();
+        sorted_data.sort();
+        if sorted_model != sorted_data {
+            return Err(SysidError::Structure {
+                field: "model.inputs".into(),
+                message: format!(
+                    "{:?} must be the data inputs {:?}",
+                    f.model.inputs, f.data.inputs
+                ),
+            });
+        }
+        let start_model = match &f.model.start_model {
+            Some(p) => Some(StateSpace::read(&base.join(p))?),
+            None => None,
+        };
+        let s = Structure::from_raw(
+            f.model.states.clone(),
+            f.model.inputs.clone(),
+            f.data.outputs.clone(),
+            &f.model.a,
+            &f.model.b,
+            &f.model.delays,
+            &f.model.start,
+            start_model.as_ref(),
+        )?;
+        Ok((f, s))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const EXAMPLE: &str = r#"
+[data]
+time = "t_s"
+inputs = ["d_lon"]
+outputs = ["q", "theta"]
+[band]
+min_hz = 0.1
+max_hz = 20.0
+[model]
+states = ["u", "q", "theta"]
+inputs = ["d_lon"]
+A = [["Xu", 0.0, -9.81], ["Mu", "Mq", 0.0], [0.0, 1.0, 0.0]]
+B = [["Xd"], ["Md"], [0.0]]
+start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
+"#;
+
+    #[test]
+    fn issue_example_parses() {
+        let (f, s) = StructureFile::parse(EXAMPLE, Path::new(".")).expect("the example is valid");
+        assert_eq!(f.data.outputs, ["q", "theta"]);
+        assert_eq!(s.params, ["Xu", "Mu", "Mq", "Xd", "Md"]);
+        assert_eq!(s.start, [-1.0, 1.0, -2.0, 1.0, 10.0]);
+        assert_eq!(s.output_states(), [1, 2]);
+        let m = s.model(&s.start).expect("finite");
+        assert_eq!(m.a[(0, 2)], -9.81);
+        assert_eq!(m.a[(1, 1)], -2.0);
+        assert_eq!(m.b[(1, 0)], 10.0);
+        assert_eq!(m.c[(0, 1)], 1.0);
+        assert_eq!(s.delays_s(&s.start), [0.0]);
+    }
+
+    #[test]
+    fn tied_negated_delays_and_fixing() {
+        let text = EXAMPLE
+            .replace(r#"["Mu", "Mq", 0.0]"#, r#"["Mu", "Mq", "-Xu"]"#)
+            .replace(
+                "start = {",
+                "delays = { d_lon = \"tau\" }\nstart = { tau = 0.01, ",
+            );
+        let (_, s) = StructureFile::parse(&text, Path::new(".")).expect("valid");
+        assert_eq!(s.params, ["Xu", "Mu", "Mq", "Xd", "Md", "tau"]);
+        let m = s.model(&s.start).expect("finite");
+        assert_eq!(m.a[(1, 2)], 1.0); // -Xu with Xu = -1
+        assert_eq!(s.delays_s(&s.start), [0.01]);
+        let r = s.fixed("Mu", 0.0);
+        assert_eq!(r.params, ["Xu", "Mq", "Xd", "Md", "tau"]);
+        let m2 = r.model(&r.start).expect("finite");
+        assert_eq!(m2.a[(1, 0)], 0.0);
+        assert_eq!(m2.a[(1, 1)], -2.0);
+    }
+
+    #[test]
+    fn bad_files_name_the_field() {
+        let cases = [
+            (EXAMPLE.replace("Md = 10.0 ", ""), "model.start.Md"),
+            (
+                EXAMPLE.replace(r#"outputs = ["q", "theta"]"#, r#"outputs = ["q", "w"]"#),
+                "data.outputs",
+            ),
+            (
+                EXAMPLE.replace(r#"[0.0, 1.0, 0.0]]"#, r#"[0.0, 1.0]]"#),
+                "model.A[2]",
+            ),
+            (EXAMPLE.replace("min_hz = 0.1", "min_hz = 30.0"), "band"),
+            (EXAMPLE.replace(r#"["Xd"]"#, r#"["2x"]"#), "model.B[0][0]"),
+            (
+                EXAMPLE.replace("Xu = -1.0", "Zz = -1.0, Xu = -1.0"),
+                "model.start.Zz",
+            ),
+        ];
+        for (text, field) in cases {
+            match StructureFile::parse(&text, Path::new(".")) {
+                Err(SysidError::Structure { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{field}: expected a structure error, got {other:?}"),
+            }
+        }
+    }
+}

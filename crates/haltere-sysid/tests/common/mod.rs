@@ -1,0 +1,209 @@
+//! Shared helpers for identification tests: published models, sweep records, structures.
+
+#![allow(dead_code)] // each test file uses a different subset
+
+use std::collections::BTreeMap;
+
+use faer::Mat;
+use haltere_lti::StateSpace;
+use haltere_sysid::identify::Record;
+use haltere_sysid::signal::{Sweep, SweepLaw};
+use haltere_sysid::sim::{Hold, simulate};
+use haltere_sysid::structure::{RawEntry, Structure};
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// `[section]` of the published reference numbers, read relative to this crate.
+pub fn published(section: &str) -> toml::Table {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/reference/published.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        panic!("published reference numbers missing at {path} ({e}); these tests need them")
+    });
+    let all: toml::Table = text.parse().expect("published.toml is valid TOML");
+    all.get(section)
+        .and_then(|v| v.as_table())
+        .unwrap_or_else(|| panic!("published.toml has no [{section}]"))
+        .clone()
+}
+
+pub fn matrix(t: &toml::Table, key: &str) -> Vec<Vec<f64>> {
+    t[key]
+        .as_array()
+        .expect("matrix rows")
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .expect("row")
+                .iter()
+                .map(|v| {
+                    v.as_float()
+                        .or(v.as_integer().map(|i| i as f64))
+                        .expect("number")
+                })
+                .collect()
+        })
+        .collect()
+}
+
+pub fn names(t: &toml::Table, key: &str) -> Vec<String> {
+    t[key]
+        .as_array()
+        .expect("names")
+        .iter()
+        .map(|v| v.as_str().expect("name").to_string())
+        .collect()
+}
+
+pub fn model(a: &[Vec<f64>], b: &[Vec<f64>], states: &[String], inputs: &[String]) -> StateSpace {
+    let am = Mat::from_fn(a.len(), a.len(), |i, j| a[i][j]);
+    let bm = Mat::from_fn(b.len(), b[0].len(), |i, j| b[i][j]);
+    StateSpace::new(am, bm, states.to_vec(), inputs.to_vec()).expect("published model is valid")
+}
+
+/// The structure with entries named in `free` (`("A"|"B", row, col, symbol)`) free and all
+/// others fixed at the truth; starting values the truth scaled by `start_factor`.
+pub fn structure(
+    truth: &StateSpace,
+    outputs: &[&str],
+    free: &[(&str, usize, usize, &str)],
+    start_factor: f64,
+) -> Structure {
+    let raw = |which: &str, m: &Mat<f64>| -> Vec<Vec<RawEntry>> {
+        (0..m.nrows())
+            .map(|i| {
+                (0..m.ncols())
+                    .map(|j| {
+                        match free
+                            .iter()
+                            .find(|(w, r, c, _)| *w == which && *r == i && *c == j)
+                        {
+                            Some((_, _, _, s)) => RawEntry::Symbol(s.to_string()),
+                            None => RawEntry::Number(m[(i, j)]),
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let start: BTreeMap<String, f64> = free
+        .iter()
+        .map(|(w, r, c, s)| {
+            let m = if *w == "A" { &truth.a } else { &truth.b };
+            (s.to_string(), m[(*r, *c)] * start_factor)
+        })
+        .collect();
+    Structure::from_raw(
+        truth.states.clone(),
+        truth.inputs.clone(),
+        outputs.iter().map(|s| s.to_string()).collect(),
+        &raw("A", &truth.a),
+        &raw("B", &truth.b),
+        &BTreeMap::new(),
+        &start,
+        None,
+    )
+    .expect("test structure is valid")
+}
+
+/// Truth value of each free parameter.
+pub fn truth_values(
+    truth: &StateSpace,
+    free: &[(&str, usize, usize, &str)],
+) -> BTreeMap<String, f64> {
+    free.iter()
+        .map(|(w, r, c, s)| {
+            let m = if *w == "A" { &truth.a } else { &truth.b };
+            (s.to_string(), m[(*r, *c)])
+        })
+        .collect()
+}
+
+/// The published model `[section]` with keys `A`, `B`, `states`, `inputs`.
+pub fn published_model(section: &str) -> StateSpace {
+    let t = published(section);
+    model(
+        &matrix(&t, "A"),
+        &matrix(&t, "B"),
+        &names(&t, "states"),
+        &names(&t, "inputs"),
+    )
+}
+
+/// How to excite and measure: see [`sweep_record`].
+pub struct SweepPlan {
+    /// Sweep amplitude per input.
+    pub amplitudes: Vec<f64>,
+    /// Sweep start frequency.
+    pub f0_hz: f64,
+    /// Sweep end frequency.
+    pub f1_hz: f64,
+    /// Sweep length per input.
+    pub sweep_s: f64,
+    /// Quiet time after each sweep.
+    pub settle_s: f64,
+    /// Sample rate.
+    pub fs_hz: f64,
+    /// Noise standard deviation as a fraction of each output's RMS.
+    pub noise_frac: f64,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+/// One input at a time swept (log sweep `f0..f1` over `sweep_s` with 1 s fades, then
+/// `settle_s` of zero before and after, so the lowest frequencies sit inside the analysis
+/// windows rather than at the tapered record edge), the segments concatenated; outputs simulated exactly (linear hold)
+/// plus white measurement noise of `noise_frac` times each output's RMS.
+pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> Record {
+    let m = truth.n_inputs();
+    let SweepPlan {
+        ref amplitudes,
+        f0_hz,
+        f1_hz,
+        sweep_s,
+        settle_s,
+        fs_hz,
+        noise_frac,
+        seed,
+    } = *plan;
+    let sweep = Sweep {
+        f0_hz,
+        f1_hz,
+        duration_s: sweep_s,
+        amplitude: 1.0,
+        fade_s: 1.0,
+        law: SweepLaw::Log,
+    }
+    .sample(fs_hz)
+    .expect("valid sweep");
+    let quiet = (settle_s * fs_hz) as usize;
+    let seg = sweep.len() + 2 * quiet;
+    let mut inputs = vec![vec![0.0; seg * m]; m];
+    for (j, u) in inputs.iter_mut().enumerate() {
+        for (k, v) in sweep.iter().enumerate() {
+            u[j * seg + quiet + k] = amplitudes[j] * v;
+        }
+    }
+    let y = simulate(truth, &inputs, 1.0 / fs_hz, Hold::Linear, &[]).expect("simulation");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let outputs = outputs
+        .iter()
+        .map(|o| {
+            let yo = &y[truth.output_index(o).expect("output is a state")];
+            let rms = (yo.iter().map(|v| v * v).sum::<f64>() / yo.len() as f64).sqrt();
+            yo.iter()
+                .map(|v| {
+                    let e: f64 = StandardNormal.sample(&mut rng);
+                    v + noise_frac * rms * e
+                })
+                .collect()
+        })
+        .collect();
+    Record {
+        fs_hz,
+        inputs,
+        outputs,
+    }
+}
