@@ -2,7 +2,6 @@
 //! linearized, simulated and identified flight-dynamics models.
 
 mod cmd;
-#[allow(dead_code)] // used as soon as the first file-writing subcommand lands
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -18,12 +17,16 @@ struct Cli {
 /// One subcommand per step of the data flow; each lives in its own module under `cmd/`,
 /// exposing `Args` (clap) and `run(&Args) -> anyhow::Result<()>`.
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Identify a linear model from a recorded run (frequency-domain, CIFER cost).
+    Identify(cmd::identify::Args),
+}
 
-#[allow(unreachable_code, unused_variables, clippy::match_single_binding)]
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Identify(args) => cmd::identify::run(&args),
+    };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -9,6 +9,11 @@
 //!   grid or at chosen frequencies by chirp z-transform, and the multi-window composite;
 //! - [`frf`]: SISO and conditioned MIMO frequency responses with (partial) coherence and
 //!   random-error estimates;
+//! - [`structure`]: which entries of A, B and which delays are free, fixed or tied (TOML);
+//! - [`fit`]: the CIFER cost, Levenberg-Marquardt fits, Cramer-Rao bounds, insensitivities,
+//!   structure reduction;
+//! - [`identify`]: the chain from a record to a fit in one call;
+//! - [`verify`]: time-domain verification (cost, Theil inequality coefficient).
 //!
 //! It knows nothing of insects. Frequencies are in rad/s unless a name ends in `_hz`;
 //! responses are indexed (output, input, frequency).
@@ -21,5 +26,6 @@ pub mod signal;
 pub mod sim;
 pub mod spectra;
 pub mod structure;
+pub mod verify;
 
 pub use error::SysidError;

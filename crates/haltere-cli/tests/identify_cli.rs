@@ -1,0 +1,180 @@
+//! `haltere identify` end to end: a simulated heave record in, parameters, model file and
+//! report out; bad input gives an error naming what is wrong.
+
+use std::path::Path;
+use std::process::Command;
+
+use haltere_lti::StateSpace;
+use haltere_sysid::signal::{Sweep, SweepLaw};
+use haltere_sysid::sim::{Hold, simulate};
+
+const ZW: f64 = -4.862;
+const ZPHI: f64 = -17.1941;
+
+const STRUCTURE: &str = r#"
+[data]
+time = "t_s"
+inputs = ["Phi"]
+outputs = ["w"]
+[band]
+min_hz = 0.15
+max_hz = 10.0
+[windows]
+seconds = [20.0, 14.0, 10.0, 7.0, 5.0]
+[model]
+states = ["w"]
+inputs = ["Phi"]
+A = [["Zw"]]
+B = [["Z_Phi"]]
+start = { Zw = -2.0, Z_Phi = -8.0 }
+"#;
+
+/// Writes the record: 5 s quiet, a 50 s log sweep 0.1-12 Hz, 5 s quiet, at 100 Hz; w with
+/// white measurement noise of 0.02 m/s (uniform, from a fixed LCG, sd 0.02).
+fn write_record(dir: &Path) -> std::path::PathBuf {
+    let fs = 100.0;
+    let sweep = Sweep {
+        f0_hz: 0.1,
+        f1_hz: 12.0,
+        duration_s: 50.0,
+        amplitude: 0.1,
+        fade_s: 1.0,
+        law: SweepLaw::Log,
+    }
+    .sample(fs)
+    .expect("valid sweep");
+    let mut u = vec![0.0; 500];
+    u.extend(sweep);
+    u.extend(vec![0.0; 500]);
+    let model = StateSpace::new(
+        faer::mat![[ZW]],
+        faer::mat![[ZPHI]],
+        vec!["w".into()],
+        vec!["Phi".into()],
+    )
+    .expect("valid");
+    let y = simulate(
+        &model,
+        std::slice::from_ref(&u),
+        1.0 / fs,
+        Hold::Linear,
+        &[],
+    )
+    .expect("sim");
+    let mut s: u64 = 17;
+    let mut csv = String::from("t_s,Phi,w\n");
+    for (k, (ui, yi)) in u.iter().zip(&y[0]).enumerate() {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let e = ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02 * 12f64.sqrt();
+        csv += &format!("{},{},{}\n", k as f64 / fs, ui, yi + e);
+    }
+    let path = dir.join("run.csv");
+    std::fs::write(&path, csv).expect("temp dir is writable");
+    path
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("haltere-identify-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+#[test]
+fn identifies_heave_and_writes_model_and_report() {
+    let dir = tmp("ok");
+    let data = write_record(&dir);
+    let structure = dir.join("s.toml");
+    std::fs::write(&structure, STRUCTURE).expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
+        .args(["identify", "--json", "--data"])
+        .arg(&data)
+        .arg("--structure")
+        .arg(&structure)
+        .arg("-o")
+        .arg(dir.join("model.json"))
+        .arg("--report")
+        .arg(dir.join("report"))
+        .output()
+        .expect("run haltere");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON output");
+    for (name, truth) in [("Zw", ZW), ("Z_Phi", ZPHI)] {
+        let p = &v["parameters"][name];
+        let value = p["value"].as_f64().expect("value");
+        let sd = p["cr_percent"].as_f64().expect("cr") / 100.0 * value.abs();
+        assert!(
+            (value - truth).abs() < 3.0 * sd,
+            "{name}: {value} vs {truth} (sd {sd})"
+        );
+        assert!(p["insensitivity_percent"].as_f64().expect("ins") > 0.0);
+    }
+    assert!(v["cost"]["average"].as_f64().expect("J") < 25.0);
+    assert!(v["cost"]["w/Phi"].as_f64().is_some());
+    let model = StateSpace::read(&dir.join("model.json")).expect("model file readable");
+    assert_eq!(model.states, ["w"]);
+    let svg = std::fs::read_to_string(dir.join("report/bode_w_Phi.svg")).expect("bode plot");
+    assert!(svg.contains("<svg") && svg.contains("coherence"));
+    assert!(dir.join("report/parameters.md").exists());
+    // A second run refuses to overwrite without --force.
+    let again = Command::new(env!("CARGO_BIN_EXE_haltere"))
+        .args(["identify", "--data"])
+        .arg(&data)
+        .arg("--structure")
+        .arg(&structure)
+        .arg("-o")
+        .arg(dir.join("model.json"))
+        .output()
+        .expect("run haltere");
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+}
+
+#[test]
+fn bad_input_names_the_problem() {
+    let dir = tmp("bad");
+    let data = write_record(&dir);
+    let cases = [
+        (
+            STRUCTURE.replace(r#"outputs = ["w"]"#, r#"outputs = ["q"]"#),
+            "q",
+        ),
+        (
+            STRUCTURE.replace("time = \"t_s\"", "time = \"time\""),
+            "no column \"time\"",
+        ),
+        (
+            STRUCTURE.replace("seconds = [20.0,", "seconds = [40.0,"),
+            "shorter than two",
+        ),
+        (
+            STRUCTURE.replace(
+                "min_hz = 0.15\nmax_hz = 10.0",
+                "min_hz = 45.0\nmax_hz = 49.0",
+            ),
+            "coherence",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let structure = dir.join(format!("s{i}.toml"));
+        std::fs::write(&structure, text).expect("write");
+        let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
+            .args(["identify", "--data"])
+            .arg(&data)
+            .arg("--structure")
+            .arg(&structure)
+            .output()
+            .expect("run haltere");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(needle),
+            "case {i}: {err}"
+        );
+    }
+}
