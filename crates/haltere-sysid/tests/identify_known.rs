@@ -123,19 +123,7 @@ fn cramer_rao_bounds_shrink_with_noise() {
 #[ignore = "Cramer-Rao bounds optimistic here (X_beta at 3.5 sd); see the doc comment"]
 fn hover_longitudinal_haltere_on() {
     let truth = published_model("hover_longitudinal_haltere_on");
-    // The nine derivatives of Table 3.5 (Faruque 2011) are free; the kinematic entries
-    // (-g, 1) and zeros are fixed.
-    let free = [
-        ("A", 0, 0, "Xu"),
-        ("A", 1, 1, "Zw"),
-        ("A", 2, 0, "Mu"),
-        ("A", 2, 2, "Mq"),
-        ("B", 0, 1, "X_beta"),
-        ("B", 0, 2, "X_phioff"),
-        ("B", 1, 0, "Z_Phi"),
-        ("B", 2, 1, "M_beta"),
-        ("B", 2, 2, "M_phioff"),
-    ];
+    let free = LONGITUDINAL_FREE;
     let outs = ["u", "w", "q", "theta"];
     let s = structure(&truth, &outs, &free, 0.7);
     let rec = sweep_record(

@@ -121,6 +121,20 @@ pub fn truth_values(
         .collect()
 }
 
+/// The nine free derivatives of Table 3.5 (Faruque 2011) in the hover longitudinal model;
+/// the kinematic entries (-g, 1) and zeros stay fixed.
+pub const LONGITUDINAL_FREE: [(&str, usize, usize, &str); 9] = [
+    ("A", 0, 0, "Xu"),
+    ("A", 1, 1, "Zw"),
+    ("A", 2, 0, "Mu"),
+    ("A", 2, 2, "Mq"),
+    ("B", 0, 1, "X_beta"),
+    ("B", 0, 2, "X_phioff"),
+    ("B", 1, 0, "Z_Phi"),
+    ("B", 2, 1, "M_beta"),
+    ("B", 2, 2, "M_phioff"),
+];
+
 /// The published model `[section]` with keys `A`, `B`, `states`, `inputs`.
 pub fn published_model(section: &str) -> StateSpace {
     let t = published(section);
