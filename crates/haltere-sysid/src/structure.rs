@@ -311,6 +311,86 @@ impl Structure {
     }
 }
 
+impl Structure {
+    /// A transfer-function fit as a structure: `y/u = (b_1 s^(n-1) + ... + b_n) /
+    /// (s^n + a_1 s^(n-1) + ... + a_n) e^(-s tau)` in observable canonical form
+    /// (`A` first column `-a_i`, ones on the superdiagonal; `B = b`; the output is the first
+    /// state), so it is fitted with the same cost and bounds as any structure. Parameters are
+    /// named `a1 ..`, `b1 ..` (leading numerator coefficients above `num_order` fixed at 0)
+    /// and `tau` when `delay`; all start at 1 (`tau` at 0). Set the sign of the numerator
+    /// start from the data's low-frequency phase: from the wrong sign the phase error starts
+    /// on its +-180 deg branch cut and the optimizer can run away.
+    ///
+    /// # Errors
+    /// [`SysidError::Structure`] when `den_order` is 0 or `num_order >= den_order`.
+    pub fn transfer_function(
+        num_order: usize,
+        den_order: usize,
+        delay: bool,
+        input: &str,
+        output: &str,
+    ) -> Result<Self, SysidError> {
+        let n = den_order;
+        if n == 0 || num_order >= n {
+            return Err(SysidError::Structure {
+                field: "transfer_function".into(),
+                message: format!(
+                    "numerator order {num_order}, denominator order {den_order}: need 0 <= num < den"
+                ),
+            });
+        }
+        let sym = |s: String| RawEntry::Symbol(s);
+        let a: Vec<Vec<RawEntry>> = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| match j {
+                        0 => sym(format!("-a{}", i + 1)),
+                        _ if j == i + 1 => RawEntry::Number(1.0),
+                        _ => RawEntry::Number(0.0),
+                    })
+                    .collect()
+            })
+            .collect();
+        // b_i multiplies s^(n-i); only the last num_order + 1 are free.
+        let b: Vec<Vec<RawEntry>> = (0..n)
+            .map(|i| {
+                vec![if n - 1 - i <= num_order {
+                    sym(format!("b{}", i + 1))
+                } else {
+                    RawEntry::Number(0.0)
+                }]
+            })
+            .collect();
+        let mut states: Vec<String> = vec![output.to_string()];
+        states.extend((1..n).map(|i| format!("{output}_x{i}")));
+        let mut delays = BTreeMap::new();
+        if delay {
+            delays.insert(input.to_string(), sym("tau".into()));
+        }
+        let mut start: BTreeMap<String, f64> = (1..=n)
+            .map(|i| (format!("a{i}"), 1.0))
+            .chain(
+                (1..=n)
+                    .filter(|i| n - i <= num_order)
+                    .map(|i| (format!("b{i}"), 1.0)),
+            )
+            .collect();
+        if delay {
+            start.insert("tau".into(), 0.0);
+        }
+        Self::from_raw(
+            states,
+            vec![input.to_string()],
+            vec![output.to_string()],
+            &a,
+            &b,
+            &delays,
+            &start,
+            None,
+        )
+    }
+}
+
 /// The `[data]` table: which CSV columns are time, inputs and outputs.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -513,6 +593,22 @@ start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
         let m2 = r.model(&r.start).expect("finite");
         assert_eq!(m2.a[(1, 0)], 0.0);
         assert_eq!(m2.a[(1, 1)], -2.0);
+    }
+
+    /// The canonical form realises the transfer function: compare with the polynomial ratio
+    /// at a test frequency.
+    #[test]
+    fn transfer_function_structure_realises_the_ratio() {
+        let s = Structure::transfer_function(1, 2, true, "u", "y").expect("valid orders");
+        assert_eq!(s.params, ["a1", "a2", "b1", "b2", "tau"]);
+        let theta = [3.0, 20.0, 2.0, 5.0, 0.01];
+        let m = s.model(&theta).expect("finite");
+        let sv = num_complex::Complex64::new(0.0, 7.0);
+        let t = m.transfer_at(sv).expect("not a pole")[(0, 0)];
+        let want = (sv * 2.0 + 5.0) / (sv * sv + sv * 3.0 + 20.0);
+        assert!((t - want).norm() < 1e-12 * want.norm());
+        assert_eq!(s.delays_s(&theta), [0.01]);
+        assert!(Structure::transfer_function(2, 2, false, "u", "y").is_err());
     }
 
     #[test]

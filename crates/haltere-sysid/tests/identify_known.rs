@@ -205,3 +205,28 @@ fn structure_reduction_drops_invisible_parameter() {
         &truth_values(&truth, &[("A", 0, 0, "Zw"), ("B", 0, 0, "Z_Phi")]),
     );
 }
+
+/// A first-order transfer-function fit to the heave record recovers `a1 = -Z_w` and
+/// `b1 = Z_Phi` within 3 Cramer-Rao deviations, from unit starting magnitudes.
+#[test]
+fn transfer_function_fit_of_heave() {
+    let t = published("hover_heave");
+    let zw = t["identified_Z_w"].as_float().expect("Z_w");
+    let zphi = t["identified_Z_Phi"].as_float().expect("Z_Phi");
+    let truth = model(&[vec![zw]], &[vec![zphi]], &["w".into()], &["Phi".into()]);
+    let rec = sweep_record(
+        &truth,
+        &["w"],
+        &plan(&[0.1], 0.1, 12.0, 50.0, 100.0, 0.2, 8),
+    );
+    let mut s = haltere_sysid::structure::Structure::transfer_function(0, 1, false, "Phi", "w")
+        .expect("valid orders");
+    // Unit magnitudes, but the gain's sign from the data (the low-frequency phase is near
+    // 180 deg): from the wrong sign the phase error sits on its +-180 deg branch cut.
+    s.start = vec![1.0, -1.0];
+    let fit = identify::identify(&rec, &s, &settings(0.15, 10.0)).expect("TF fit");
+    let truth_v = [("a1".to_string(), -zw), ("b1".to_string(), zphi)]
+        .into_iter()
+        .collect();
+    check_within_3_cr(&fit, &truth_v);
+}
