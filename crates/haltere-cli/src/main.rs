@@ -35,6 +35,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Floquet multipliers of the hover orbit beside the averaged model's exp(lambda T).
     Floquet(cmd::floquet::Args),
+    /// Identify a linear model from a recorded run (frequency-domain, CIFER cost).
+    Identify(cmd::identify::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -48,6 +50,7 @@ fn main() -> std::process::ExitCode {
         Command::Kinematics(a) => cmd::kinematics::run(&a),
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Floquet(args) => cmd::floquet::run(&args),
+        Command::Identify(args) => cmd::identify::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
