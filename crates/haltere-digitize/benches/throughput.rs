@@ -1,9 +1,10 @@
 //! Throughput of the measurement path: carving + segmentation + wing fits per frame, for
 //! the synthetic Drosophila at the default voxel size (one pixel footprint, R/100), on a
-//! one-thread and a two-thread rayon pool.
+//! one-thread and a two-thread rayon pool: frames one by one (full body search on each) and
+//! as a sequence (body seeded from the frame before).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use haltere_digitize::pipeline::{DigitizeParams, digitize_frame};
+use haltere_digitize::pipeline::{DigitizeParams, digitize_frame, digitize_sequence};
 use haltere_digitize::synth::{Kinematics, ModelInsect, orthogonal_rig, render_masks};
 
 fn bench(c: &mut Criterion) {
@@ -20,6 +21,28 @@ fn bench(c: &mut Criterion) {
             .num_threads(threads)
             .build()
             .expect("thread pool");
+        // The sequence path: body searched locally from the previous frame's pose (a full
+        // search once per block of frames), body axis smoothed, mirror pitches resolved.
+        c.bench_function(
+            &format!("digitize sequence of 8 frames, {threads} thread(s)"),
+            |b| {
+                b.iter(|| {
+                    pool.install(|| {
+                        digitize_sequence(
+                            &cams,
+                            8,
+                            7002.0 / 4.0,
+                            &p,
+                            35,
+                            |i| Ok(frames[i].clone()),
+                            &|| {},
+                        )
+                        .0
+                        .len()
+                    })
+                })
+            },
+        );
         c.bench_function(&format!("digitize 8 frames, {threads} thread(s)"), |b| {
             b.iter(|| {
                 pool.install(|| {

@@ -11,7 +11,7 @@ use crate::DigitizeError;
 use crate::angles::{Side, WingAngles, angles_from_axes, stroke_plane_frame, wrap_half_turn};
 use crate::camera::{Camera, triangulate};
 use crate::carve::{CarveParams, Hull, carve};
-use crate::segment::{SegmentParams, segment};
+use crate::segment::{SegmentParams, segment, segment_seeded};
 use crate::silhouette::Mask;
 use crate::synth::ModelInsect;
 use crate::wing_fit::fit_wing;
@@ -236,6 +236,12 @@ pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAn
     out
 }
 
+/// Consecutive frames per block of the body pass: one full body search per block, local
+/// searches seeded from the previous frame for the rest. Blocks run in parallel, so a
+/// block much longer than a chunk per thread would idle threads; 8 keeps the full searches
+/// to an eighth of the frames.
+pub const SEED_BLOCK_FRAMES: usize = 8;
+
 /// One frame's unconstrained body estimate: origin, long axis, template fill.
 type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
 
@@ -312,13 +318,29 @@ where
             .into_par_iter()
             .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h))))
             .collect();
+        // Unconstrained body estimates, in parallel blocks of consecutive frames: the
+        // first frame of a block (or one after a failure) gets the full search, the others
+        // a local search seeded from the frame before (see `segment_seeded`).
         let first: Vec<Option<BodyEstimate>> = hulls
-            .par_iter()
+            .par_chunks(SEED_BLOCK_FRAMES)
             .enumerate()
-            .map(|(k, h)| {
-                let (_, h) = h.as_ref().ok()?;
-                let s = segment(h, &p.segment, None, None, lo + k).ok()?;
-                Some((s.body_origin_m, s.body_frame.column(0).into(), s.body_fill))
+            .flat_map_iter(|(b, block)| {
+                let mut prev: Option<BodyEstimate> = None;
+                let mut out = Vec::with_capacity(block.len());
+                for (k, h) in block.iter().enumerate() {
+                    let i = lo + b * SEED_BLOCK_FRAMES + k;
+                    let est = h.as_ref().ok().and_then(|(_, h)| {
+                        let s = match prev {
+                            Some((o, a, f)) => segment_seeded(h, &p.segment, ((o, a), f), i),
+                            None => segment(h, &p.segment, None, None, i),
+                        }
+                        .ok()?;
+                        Some((s.body_origin_m, s.body_frame.column(0).into(), s.body_fill))
+                    });
+                    prev = est;
+                    out.push(est);
+                }
+                out
             })
             .collect();
         let prior = smoothed_poses(&first, half);

@@ -232,8 +232,10 @@ fn fit_body_template(
     p: &SegmentParams,
     start: Vector3<f64>,
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    seed: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> (Vector3<f64>, Matrix3<f64>, f64) {
     let prior_axis = prior.map(|p| p.1);
+    let prior = prior.or(seed);
     let fwd_hint = Vector3::from(p.forward_hint).normalize();
     let right_hint = Vector3::from(p.right_hint);
     let h = hull.voxel_m;
@@ -247,9 +249,23 @@ fn fit_body_template(
     };
     // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
     // coarse template; the origin matters because the centroid is pulled by the wings.
-    let dirs: Vec<Vector3<f64>> = match prior_axis {
-        Some(a) => vec![a.normalize()],
-        None => {
+    let dirs: Vec<Vector3<f64>> = match (prior_axis, seed) {
+        (Some(a), _) => vec![a.normalize()],
+        // seeded: the seed axis and two rings of 8 directions 0.05 and 0.1 rad from it
+        (None, Some((_, a))) => {
+            let a = a.normalize();
+            let b = frame_from_axis(&a, &right_hint);
+            let mut v = vec![a];
+            for ring in [0.05f64, 0.1] {
+                for q in 0..8 {
+                    let phi = q as f64 * std::f64::consts::FRAC_PI_4;
+                    let e = b.column(1) * phi.cos() + b.column(2) * phi.sin();
+                    v.push((a * ring.cos() + e * ring.sin()).normalize());
+                }
+            }
+            v
+        }
+        (None, None) => {
             let n = 600;
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
             (0..n)
@@ -392,6 +408,41 @@ pub fn segment(
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
     frame: usize,
 ) -> Result<Segmentation, DigitizeError> {
+    segment_impl(hull, p, prior_wings, prior, None, frame)
+}
+
+/// Body seed from the previous frame: (origin, long axis) and that frame's template fill.
+pub type BodySeed = ((Vector3<f64>, Vector3<f64>), f64);
+
+/// Largest drop in template fill against the seed frame that a seeded (local) body search
+/// may show before the full search over directions is run instead: a body moves a small
+/// fraction of a voxel and turns well under 0.1 rad in 1/7002 s, so a correct local fit
+/// fills the template as fully as the seed frame did; 2 % is about the fill lost to a
+/// one-voxel misplacement of the template's surface.
+pub const SEED_FILL_DROP: f64 = 0.02;
+
+/// [`segment`] with the body searched only near `seed`, the previous frame's pose (the
+/// seed axis and 16 directions within 0.1 rad of it, origins within one reach of the seed
+/// origin, then free coordinate descent); when the fit fills the template less well than
+/// the seed frame by more than [`SEED_FILL_DROP`], the full search is run and the better
+/// of the two is kept.
+pub fn segment_seeded(
+    hull: &Hull,
+    p: &SegmentParams,
+    seed: BodySeed,
+    frame: usize,
+) -> Result<Segmentation, DigitizeError> {
+    segment_impl(hull, p, None, None, Some(seed), frame)
+}
+
+fn segment_impl(
+    hull: &Hull,
+    p: &SegmentParams,
+    prior_wings: Option<[Vector3<f64>; 2]>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<Segmentation, DigitizeError> {
     let fail = |reason: String| DigitizeError::Frame { frame, reason };
     if hull.voxels.is_empty() {
         return Err(fail("the visual hull is empty".into()));
@@ -445,8 +496,18 @@ pub fn segment(
         .collect();
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
     let (core_centre, _) = mean_cov(&body);
-    let (body_origin, bframe, body_fill) =
-        fit_body_template(hull, &hull_grid, p, core_centre, prior);
+    let (body_origin, bframe, body_fill) = match seed {
+        Some(sd) => {
+            let local = fit_body_template(hull, &hull_grid, p, core_centre, None, Some(sd.0));
+            if local.2 >= sd.1 - SEED_FILL_DROP {
+                local
+            } else {
+                let full = fit_body_template(hull, &hull_grid, p, core_centre, None, None);
+                if full.2 > local.2 { full } else { local }
+            }
+        }
+        None => fit_body_template(hull, &hull_grid, p, core_centre, prior, None),
+    };
     let fwd: Vector3<f64> = bframe.column(0).into();
     let inside: Vec<bool> = all
         .iter()

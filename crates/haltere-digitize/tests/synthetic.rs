@@ -105,7 +105,7 @@ fn drosophila_without_occlusion_under_2_deg() {
 /// A dark disc in the top view over the left wing's mid-stroke position: below 5 deg
 /// (dissertation: 8.3 deg).
 #[test]
-#[ignore = "not met yet: 5.06 deg (left stroke 18.6 deg in occluded frames); run with --ignored"]
+#[ignore = "not met yet: 5.18 deg (left stroke 15.0, left pitch 10.3 deg); run with --ignored"]
 fn drosophila_with_occlusion_under_5_deg() {
     let s = run(&Case {
         model: ModelInsect::drosophila(),
@@ -122,7 +122,7 @@ fn drosophila_with_occlusion_under_5_deg() {
 
 /// Calliphora in forward-flight kinematics (eq 2.2 stroke, 20 deg stroke plane).
 #[test]
-#[ignore = "not met yet: 4.7 deg, pitch taken on the wrong branch in the first frames; \
+#[ignore = "not met yet: 5.67 deg, pitch taken on the wrong branch in the first frames; \
             run with --ignored"]
 fn calliphora_without_occlusion_under_2_deg() {
     let s = run(&Case {
