@@ -106,7 +106,7 @@ pub fn digitize_frame(
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> Result<AngleRecord, DigitizeError> {
     let hull = carve_frame(cams, masks, p, frame)?;
-    angles_from_hull(cams, masks, &hull, p, frame, t_s, prior).map(|r| r.0)
+    fit_frame(cams, masks, &hull, p, frame, t_s, prior).map(|f| f.record)
 }
 
 /// Carves one frame's hull around its triangulated silhouette centroid.
@@ -123,8 +123,47 @@ pub fn carve_frame(
     carve(cams, masks, &centre, &p.carve)
 }
 
+/// What the silhouette refinement of one wing needs besides the images.
+struct WingContext {
+    stroke_plane: nalgebra::Matrix3<f64>,
+    hinge_m: Vector3<f64>,
+    voxels: Vec<Vector3<f64>>,
+    side: Side,
+    wing_length_m: f64,
+    r_min_frac: f64,
+}
+
+/// One frame's fit: the record, each wing's candidates and refinement context.
+struct FrameFit {
+    record: AngleRecord,
+    cands: [Candidates; 2],
+    context: [Option<WingContext>; 2],
+}
+
+impl WingContext {
+    fn problem<'a>(
+        &self,
+        cams: &'a [Camera],
+        masks: &'a [Mask],
+        chord: &'a crate::synth::ChordTable,
+        step_m: f64,
+    ) -> crate::wing_fit::refine::PlateProblem<'a> {
+        crate::wing_fit::refine::PlateProblem {
+            cams,
+            masks,
+            stroke_plane: self.stroke_plane,
+            hinge_m: self.hinge_m,
+            side: self.side,
+            chord,
+            wing_length_m: self.wing_length_m,
+            r_min_frac: self.r_min_frac,
+            step_m,
+        }
+    }
+}
+
 /// Segmentation, wing fits and angles of one carved frame, with each wing's candidates.
-pub fn angles_from_hull(
+fn fit_frame(
     cams: &[Camera],
     masks: &[Mask],
     hull: &Hull,
@@ -132,13 +171,14 @@ pub fn angles_from_hull(
     frame: usize,
     t_s: f64,
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
-) -> Result<(AngleRecord, [Candidates; 2]), DigitizeError> {
+) -> Result<FrameFit, DigitizeError> {
     let fail = |reason: String| DigitizeError::Frame { frame, reason };
-    let seg = segment(hull, &p.segment, None, prior, frame)?;
+    let mut seg = segment(hull, &p.segment, None, prior, frame)?;
     let b = seg.body_frame;
     let sp = stroke_plane_frame(&b, p.body_to_stroke_plane_rad);
     let mut wings = [WingAngles::default(); 2];
     let mut cands: [Candidates; 2] = [Vec::new(), Vec::new()];
+    let mut context: [Option<WingContext>; 2] = [None, None];
     for (k, side) in Side::BOTH.iter().enumerate() {
         let h = p.hinge_body_m;
         let hinge = seg.body_origin_m + b * Vector3::new(h[0], side.sign() * h[1], h[2]);
@@ -155,22 +195,104 @@ pub fn angles_from_hull(
         cands[k] = vec![(wings[k], 0.0)];
         if let Some(m) = &p.morphology {
             let chord = m.chord_table();
-            let prob = crate::wing_fit::refine::PlateProblem {
-                cams,
-                masks,
+            let ctx = WingContext {
                 stroke_plane: sp,
                 hinge_m: hinge,
+                voxels: std::mem::take(&mut seg.wings[k]),
                 side: *side,
-                chord: &chord,
                 wing_length_m: m.wing_length_m,
                 r_min_frac: p.outboard_min_m / m.wing_length_m,
-                step_m: hull.voxel_m,
             };
-            cands[k] = prob.refine(&seg.wings[k], wings[k]);
+            let prob = ctx.problem(cams, masks, &chord, hull.voxel_m);
+            cands[k] = prob.refine(&ctx.voxels, wings[k]);
             wings[k] = cands[k][0].0;
+            context[k] = Some(ctx);
         }
     }
-    Ok((AngleRecord { frame, t_s, wings }, cands))
+    Ok(FrameFit {
+        record: AngleRecord { frame, t_s, wings },
+        cands,
+        context,
+    })
+}
+
+/// Score below a frame's best within which a wing candidate stays admissible for the
+/// continuity pass (the score is coverage + inside, at most 2; 0.05 is about the spread
+/// between a plate and its mirror image when both fit the silhouettes).
+const CONTINUITY_TOLERANCE: f64 = 0.05;
+
+/// Pitch separation (mod 180 deg) below which two candidates count as the same branch.
+const SAME_BRANCH_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
+/// Candidate exchange between consecutive frames of a chunk (forward, then backward):
+/// each admissible candidate of a neighbour whose pitch branch frame `i` lacks is refined
+/// in frame `i` by descent from the neighbour's angles and added. The per-frame pitch scan
+/// can miss the true branch altogether near stroke reversal (where a plate and its mirror
+/// image fit three orthogonal silhouettes almost equally); a wing cannot turn through
+/// tens of degrees in 1/7002 s, so the neighbour's branch is a better start there. Only
+/// missing branches cost a refinement, so the common case adds no silhouette evaluations.
+fn exchange_candidates(
+    cams: &[Camera],
+    p: &DigitizeParams,
+    voxel_m: f64,
+    frames: &mut [(Option<&[Mask]>, Option<FrameFit>)],
+) {
+    let Some(m) = &p.morphology else {
+        return;
+    };
+    let chord = m.chord_table();
+    let n = frames.len();
+    let order: Vec<(usize, usize)> = (1..n)
+        .map(|i| (i - 1, i))
+        .chain((0..n.saturating_sub(1)).rev().map(|i| (i + 1, i)))
+        .collect();
+    for (j, i) in order {
+        let (Some(fj), Some(fi)) = (&frames[j].1, &frames[i].1) else {
+            continue;
+        };
+        if fj.record.frame.abs_diff(fi.record.frame) != 1 {
+            continue;
+        }
+        let Some(masks) = frames[i].0 else {
+            continue;
+        };
+        let mut add: [Candidates; 2] = [Vec::new(), Vec::new()];
+        for (k, slot) in add.iter_mut().enumerate() {
+            let Some(ctx) = &fi.context[k] else {
+                continue;
+            };
+            let best_j = fj.cands[k].first().map_or(0.0, |c| c.1);
+            let starts: Vec<WingAngles> = fj.cands[k]
+                .iter()
+                .filter(|c| c.1 >= best_j - CONTINUITY_TOLERANCE)
+                .filter(|c| {
+                    fi.cands[k].iter().all(|d| {
+                        wrap_half_turn(c.0.pitch_rad - d.0.pitch_rad).abs() > SAME_BRANCH_RAD
+                    })
+                })
+                .map(|c| c.0)
+                .collect();
+            if starts.is_empty() {
+                continue;
+            }
+            let prob = ctx.problem(cams, masks, &chord, voxel_m);
+            *slot = prob.refine_from(&ctx.voxels, &starts);
+        }
+        let Some(fi) = &mut frames[i].1 else {
+            continue;
+        };
+        for (k, new) in add.into_iter().enumerate() {
+            for c in new {
+                if fi.cands[k].iter().all(|d| {
+                    wrap_half_turn(c.0.pitch_rad - d.0.pitch_rad).abs() > 0.5 * SAME_BRANCH_RAD
+                }) {
+                    fi.cands[k].push(c);
+                }
+            }
+            fi.cands[k].sort_by(|a, b| b.1.total_cmp(&a.1));
+            fi.record.wings[k] = fi.cands[k].first().map_or(fi.record.wings[k], |c| c.0);
+        }
+    }
 }
 
 /// Candidate angles of one wing with their silhouette scores, best first.
@@ -345,15 +467,13 @@ where
             .collect();
         let prior = smoothed_poses(&first, half);
         let fwd_hint = Vector3::from(p.segment.forward_hint);
-        let res: Vec<Result<(AngleRecord, [Candidates; 2]), DigitizeError>> = (start..end)
+        let res: Vec<Result<FrameFit, DigitizeError>> = (start..end)
             .into_par_iter()
             .map(|i| {
                 let k = i - lo;
                 let pose = prior[k].map(|(o, a)| (o, if a.dot(&fwd_hint) < 0.0 { -a } else { a }));
                 let r = match &hulls[k] {
-                    Ok((m, h)) => {
-                        angles_from_hull(cams, m, h, p, i, i as f64 / frame_rate_hz, pose)
-                    }
+                    Ok((m, h)) => fit_frame(cams, m, h, p, i, i as f64 / frame_rate_hz, pose),
                     Err(e) => Err(DigitizeError::Frame {
                         frame: i,
                         reason: e.to_string(),
@@ -363,12 +483,23 @@ where
                 r
             })
             .collect();
-        for r in res {
+        let mut fits: Vec<(Option<&[Mask]>, Option<FrameFit>)> = Vec::with_capacity(res.len());
+        for (k, r) in res.into_iter().enumerate() {
+            let masks = hulls[start - lo + k]
+                .as_ref()
+                .ok()
+                .map(|(m, _)| m.as_slice());
             match r {
-                Ok(a) => ok.push(a),
+                Ok(f) => fits.push((masks, Some(f))),
                 Err(e) => bad.push(e),
             }
         }
+        exchange_candidates(cams, p, p.carve.voxel_m, &mut fits);
+        ok.extend(
+            fits.into_iter()
+                .filter_map(|f| f.1)
+                .map(|f| (f.record, f.cands)),
+        );
         start = end;
     }
     // Mirror-image ambiguities resolved by continuity through runs of consecutive frames.
@@ -380,7 +511,10 @@ where
         }
         for k in 0..2 {
             let c: Vec<Candidates> = ok[i..j].iter().map(|r| r.1[k].clone()).collect();
-            for (r, a) in ok[i..j].iter_mut().zip(resolve_by_continuity(&c, 0.05)) {
+            for (r, a) in ok[i..j]
+                .iter_mut()
+                .zip(resolve_by_continuity(&c, CONTINUITY_TOLERANCE))
+            {
                 r.0.wings[k] = a;
             }
         }

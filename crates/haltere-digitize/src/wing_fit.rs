@@ -226,25 +226,18 @@ pub mod refine {
             pts
         }
 
-        /// Refines `init` against the silhouette pixels of `wing_voxels`. Returns up to two
-        /// candidates (angles, score), best first: the two best-separated peaks of the
-        /// pitch scan, each refined. Three orthogonal views can leave a plate and its
-        /// mirror image about a camera axis almost equally consistent; the caller picks
-        /// between them by continuity in time.
-        pub fn refine(
-            &self,
-            wing_voxels: &[Vector3<f64>],
-            init: WingAngles,
-        ) -> Vec<(WingAngles, f64)> {
+        /// The silhouette score of plates against the silhouette pixels of `wing_voxels`
+        /// (those at least `r_min_frac` R from the hinge); `None` if there are none.
+        fn scorer(&self, wing_voxels: &[Vector3<f64>]) -> Option<Scorer<'_>> {
             let r_min = self.r_min_frac * self.wing_length_m;
             let outboard: Vec<&Vector3<f64>> = wing_voxels
                 .iter()
                 .filter(|v| (*v - self.hinge_m).norm() >= r_min)
                 .collect();
             if outboard.is_empty() {
-                return vec![(init, 0.0)];
+                return None;
             }
-            let mut locals: Vec<Local> = self
+            let locals: Vec<Local> = self
                 .cams
                 .iter()
                 .map(|cam| {
@@ -275,49 +268,33 @@ pub mod refine {
                     }
                 })
                 .collect();
-            let plate = self.plate();
-            let mut stamp = 0u32;
-            let mut score = |a: &WingAngles| -> f64 {
-                stamp += 1;
-                let [c, s, _] = wing_axes(self.side, a);
-                let (c, s) = (self.stroke_plane * c, self.stroke_plane * s);
-                let mut inside = 0usize;
-                let mut covered = vec![0usize; locals.len()];
-                for (xi, eta) in &plate {
-                    let x = self.hinge_m + s * *xi + c * *eta;
-                    let mut all_in = true;
-                    for (k, (cam, loc)) in self.cams.iter().zip(locals.iter_mut()).enumerate() {
-                        let Some((col, row)) = cam.project(&x).and_then(|uv| cam.pixel_index(&uv))
-                        else {
-                            all_in = false;
-                            continue;
-                        };
-                        all_in &= self.masks[k].get(col as i64, row as i64);
-                        let (lc, lr) = (col as i64 - loc.c0, row as i64 - loc.r0);
-                        if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
-                            let i = (lr * loc.w + lc) as usize;
-                            if loc.target[i] && loc.hit[i] != stamp {
-                                loc.hit[i] = stamp;
-                                covered[k] += 1;
-                            }
-                        }
-                    }
-                    inside += usize::from(all_in);
-                }
-                let cov: f64 = covered
-                    .iter()
-                    .zip(locals.iter())
-                    .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
-                    .sum::<f64>()
-                    / locals.len() as f64;
-                cov + inside as f64 / plate.len().max(1) as f64
+            Some(Scorer {
+                prob: self,
+                plate: self.plate(),
+                locals,
+                stamp: 0,
+            })
+        }
+
+        /// Refines `init` against the silhouette pixels of `wing_voxels`. Returns up to two
+        /// candidates (angles, score), best first: the two best-separated peaks of the
+        /// pitch scan, each refined. Three orthogonal views can leave a plate and its
+        /// mirror image about a camera axis almost equally consistent; the caller picks
+        /// between them by continuity in time.
+        pub fn refine(
+            &self,
+            wing_voxels: &[Vector3<f64>],
+            init: WingAngles,
+        ) -> Vec<(WingAngles, f64)> {
+            let Some(mut sc) = self.scorer(wing_voxels) else {
+                return vec![(init, 0.0)];
             };
             // coarse pitch scan with the hull's stroke and deviation
             let scan: Vec<(f64, f64)> = (0..90)
                 .map(|k| {
                     let mut a = init;
                     a.pitch_rad = (-90.0 + 2.0 * k as f64).to_radians();
-                    (a.pitch_rad, score(&a))
+                    (a.pitch_rad, sc.score(&a))
                 })
                 .collect();
             let n = scan.len();
@@ -343,46 +320,115 @@ pub mod refine {
             let mut out: Vec<(WingAngles, f64)> = starts
                 .into_iter()
                 .map(|pitch| {
-                    let mut best = init;
-                    best.pitch_rad = pitch;
-                    let mut best_s = score(&best);
-                    for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
-                        let st = step_deg.to_radians();
-                        for _ in 0..12 {
-                            let mut improved = false;
-                            for (k, sgn) in [
-                                (0, 1.0),
-                                (0, -1.0),
-                                (1, 1.0),
-                                (1, -1.0),
-                                (2, 1.0),
-                                (2, -1.0),
-                            ] {
-                                let mut a = best;
-                                match k {
-                                    0 => a.stroke_rad += sgn * st,
-                                    1 => a.deviation_rad += sgn * st,
-                                    _ => a.pitch_rad += sgn * st,
-                                }
-                                let s = score(&a);
-                                if s > best_s {
-                                    best_s = s;
-                                    best = a;
-                                    improved = true;
-                                }
-                            }
-                            if !improved {
-                                break;
-                            }
-                        }
-                    }
-                    best.pitch_rad = wrap_half_turn(best.pitch_rad);
-                    (best, best_s)
+                    let mut a = init;
+                    a.pitch_rad = pitch;
+                    sc.descend(a)
                 })
                 .collect();
             out.sort_by(|a, b| b.1.total_cmp(&a.1));
-            let _ = &mut locals;
             out
+        }
+
+        /// Refines each of `starts` by coordinate descent alone (no pitch scan): the
+        /// candidates a neighbouring frame suggests. Returns (angles, score) per start, in
+        /// order; empty if no wing voxel lies outboard.
+        pub fn refine_from(
+            &self,
+            wing_voxels: &[Vector3<f64>],
+            starts: &[WingAngles],
+        ) -> Vec<(WingAngles, f64)> {
+            let Some(mut sc) = self.scorer(wing_voxels) else {
+                return Vec::new();
+            };
+            starts.iter().map(|a| sc.descend(*a)).collect()
+        }
+    }
+
+    /// Plate score against one wing's silhouette pixels, with its scratch buffers.
+    struct Scorer<'a> {
+        prob: &'a PlateProblem<'a>,
+        plate: Vec<(f64, f64)>,
+        locals: Vec<Local>,
+        stamp: u32,
+    }
+
+    impl Scorer<'_> {
+        /// `coverage + inside` of the plate at angles `a` (see the module docs).
+        fn score(&mut self, a: &WingAngles) -> f64 {
+            let pr = self.prob;
+            self.stamp += 1;
+            let stamp = self.stamp;
+            let [c, s, _] = wing_axes(pr.side, a);
+            let (c, s) = (pr.stroke_plane * c, pr.stroke_plane * s);
+            let mut inside = 0usize;
+            let mut covered = vec![0usize; self.locals.len()];
+            for (xi, eta) in &self.plate {
+                let x = pr.hinge_m + s * *xi + c * *eta;
+                let mut all_in = true;
+                for (k, (cam, loc)) in pr.cams.iter().zip(self.locals.iter_mut()).enumerate() {
+                    let Some((col, row)) = cam.project(&x).and_then(|uv| cam.pixel_index(&uv))
+                    else {
+                        all_in = false;
+                        continue;
+                    };
+                    all_in &= pr.masks[k].get(col as i64, row as i64);
+                    let (lc, lr) = (col as i64 - loc.c0, row as i64 - loc.r0);
+                    if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
+                        let i = (lr * loc.w + lc) as usize;
+                        if loc.target[i] && loc.hit[i] != stamp {
+                            loc.hit[i] = stamp;
+                            covered[k] += 1;
+                        }
+                    }
+                }
+                inside += usize::from(all_in);
+            }
+            let cov: f64 = covered
+                .iter()
+                .zip(self.locals.iter())
+                .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
+                .sum::<f64>()
+                / self.locals.len() as f64;
+            cov + inside as f64 / self.plate.len().max(1) as f64
+        }
+
+        /// Coordinate descent on stroke, deviation and pitch from `start`, steps 2, 1, 0.5
+        /// and 0.25 deg, at most 12 sweeps per step; pitch wrapped to the half turn.
+        fn descend(&mut self, start: WingAngles) -> (WingAngles, f64) {
+            let mut best = start;
+            let mut best_s = self.score(&best);
+            for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
+                let st = step_deg.to_radians();
+                for _ in 0..12 {
+                    let mut improved = false;
+                    for (k, sgn) in [
+                        (0, 1.0),
+                        (0, -1.0),
+                        (1, 1.0),
+                        (1, -1.0),
+                        (2, 1.0),
+                        (2, -1.0),
+                    ] {
+                        let mut a = best;
+                        match k {
+                            0 => a.stroke_rad += sgn * st,
+                            1 => a.deviation_rad += sgn * st,
+                            _ => a.pitch_rad += sgn * st,
+                        }
+                        let s = self.score(&a);
+                        if s > best_s {
+                            best_s = s;
+                            best = a;
+                            improved = true;
+                        }
+                    }
+                    if !improved {
+                        break;
+                    }
+                }
+            }
+            best.pitch_rad = wrap_half_turn(best.pitch_rad);
+            (best, best_s)
         }
     }
 }

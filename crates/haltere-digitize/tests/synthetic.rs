@@ -105,7 +105,6 @@ fn drosophila_without_occlusion_under_2_deg() {
 /// A dark disc in the top view over the left wing's mid-stroke position: below 5 deg
 /// (dissertation: 8.3 deg).
 #[test]
-#[ignore = "not met yet: 5.18 deg (left stroke 15.0, left pitch 10.3 deg); run with --ignored"]
 fn drosophila_with_occlusion_under_5_deg() {
     let s = run(&Case {
         model: ModelInsect::drosophila(),
@@ -122,8 +121,6 @@ fn drosophila_with_occlusion_under_5_deg() {
 
 /// Calliphora in forward-flight kinematics (eq 2.2 stroke, 20 deg stroke plane).
 #[test]
-#[ignore = "not met yet: 5.67 deg, pitch taken on the wrong branch in the first frames; \
-            run with --ignored"]
 fn calliphora_without_occlusion_under_2_deg() {
     let s = run(&Case {
         model: ModelInsect::calliphora(),
