@@ -207,17 +207,18 @@ pub mod refine {
     }
 
     impl PlateProblem<'_> {
-        fn plate(&self) -> Vec<(f64, f64)> {
+        /// Plate samples (span, chord position) every `step_m`.
+        fn plate(&self, step_m: f64) -> Vec<(f64, f64)> {
             let mut pts = Vec::new();
             let r = self.wing_length_m;
             let cmax = self.chord.max_m();
-            let nx = ((r * (1.0 - self.r_min_frac)) / self.step_m).ceil() as usize;
-            let ny = (cmax / self.step_m).ceil() as usize;
+            let nx = ((r * (1.0 - self.r_min_frac)) / step_m).ceil() as usize;
+            let ny = (cmax / step_m).ceil() as usize;
             for i in 0..=nx {
-                let xi = r * self.r_min_frac + i as f64 * self.step_m;
+                let xi = r * self.r_min_frac + i as f64 * step_m;
                 let c = self.chord.chord_m(xi / r);
                 for j in 0..=ny {
-                    let eta = -0.5 * cmax + j as f64 * self.step_m;
+                    let eta = -0.5 * cmax + j as f64 * step_m;
                     if eta.abs() <= 0.5 * c {
                         pts.push((xi, eta));
                     }
@@ -270,7 +271,8 @@ pub mod refine {
                 .collect();
             Some(Scorer {
                 prob: self,
-                plate: self.plate(),
+                plate: self.plate(self.step_m),
+                coarse: self.plate(2.0 * self.step_m),
                 locals,
                 stamp: 0,
             })
@@ -294,7 +296,7 @@ pub mod refine {
                 .map(|k| {
                     let mut a = init;
                     a.pitch_rad = (-90.0 + 2.0 * k as f64).to_radians();
-                    (a.pitch_rad, sc.score(&a))
+                    (a.pitch_rad, sc.score_coarse(&a))
                 })
                 .collect();
             let n = scan.len();
@@ -348,6 +350,8 @@ pub mod refine {
     struct Scorer<'a> {
         prob: &'a PlateProblem<'a>,
         plate: Vec<(f64, f64)>,
+        /// Samples at twice the spacing (a quarter as many), for the pitch scan.
+        coarse: Vec<(f64, f64)>,
         locals: Vec<Local>,
         stamp: u32,
     }
@@ -355,6 +359,24 @@ pub mod refine {
     impl Scorer<'_> {
         /// `coverage + inside` of the plate at angles `a` (see the module docs).
         fn score(&mut self, a: &WingAngles) -> f64 {
+            let plate = std::mem::take(&mut self.plate);
+            let s = self.score_on(&plate, a);
+            self.plate = plate;
+            s
+        }
+
+        /// The score with the coarse plate: coverage is then about a quarter of the full
+        /// plate's (one sample per two pixels each way), but where the peaks of the pitch
+        /// scan lie is kept, at a quarter of the cost; the descent that follows uses the
+        /// full plate.
+        fn score_coarse(&mut self, a: &WingAngles) -> f64 {
+            let plate = std::mem::take(&mut self.coarse);
+            let s = self.score_on(&plate, a);
+            self.coarse = plate;
+            s
+        }
+
+        fn score_on(&mut self, plate: &[(f64, f64)], a: &WingAngles) -> f64 {
             let pr = self.prob;
             self.stamp += 1;
             let stamp = self.stamp;
@@ -362,7 +384,7 @@ pub mod refine {
             let (c, s) = (pr.stroke_plane * c, pr.stroke_plane * s);
             let mut inside = 0usize;
             let mut covered = vec![0usize; self.locals.len()];
-            for (xi, eta) in &self.plate {
+            for (xi, eta) in plate {
                 let x = pr.hinge_m + s * *xi + c * *eta;
                 let mut all_in = true;
                 for (k, (cam, loc)) in pr.cams.iter().zip(self.locals.iter_mut()).enumerate() {
@@ -389,7 +411,7 @@ pub mod refine {
                 .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
                 .sum::<f64>()
                 / self.locals.len() as f64;
-            cov + inside as f64 / self.plate.len().max(1) as f64
+            cov + inside as f64 / plate.len().max(1) as f64
         }
 
         /// Coordinate descent on stroke, deviation and pitch from `start`, steps 2, 1, 0.5
