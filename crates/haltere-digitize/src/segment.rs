@@ -435,34 +435,32 @@ pub fn segment_seeded(
     segment_impl(hull, p, None, None, Some(seed), frame)
 }
 
-fn segment_impl(
+/// Centre of what survives erosion (the largest eroded component dilated back inside the
+/// hull): where the body is before the template fit.
+fn eroded_body_centre(
     hull: &Hull,
+    hull_grid: &Grid,
     p: &SegmentParams,
-    prior_wings: Option<[Vector3<f64>; 2]>,
-    prior: Option<(Vector3<f64>, Vector3<f64>)>,
-    seed: Option<BodySeed>,
     frame: usize,
-) -> Result<Segmentation, DigitizeError> {
-    let fail = |reason: String| DigitizeError::Frame { frame, reason };
-    if hull.voxels.is_empty() {
-        return Err(fail("the visual hull is empty".into()));
-    }
+) -> Result<Vector3<f64>, DigitizeError> {
     let grid = Grid::new(&hull.voxels, 1);
     let mut core = hull.voxels.clone();
     let mut g = grid;
     for _ in 0..p.erosion_voxels {
         core = erode(&core, &g);
         if core.is_empty() {
-            return Err(fail(format!(
-                "nothing survives {} erosion passes: no body found",
-                p.erosion_voxels
-            )));
+            return Err(DigitizeError::Frame {
+                frame,
+                reason: format!(
+                    "nothing survives {} erosion passes: no body found",
+                    p.erosion_voxels
+                ),
+            });
         }
         g = Grid::new(&core, 1);
     }
     let core = largest_component(&core);
     // Dilate back by erosion + 1 passes, inside the hull.
-    let hull_grid = Grid::new(&hull.voxels, 1);
     let mut body_grid = Grid {
         lo: hull_grid.lo,
         dim: hull_grid.dim,
@@ -494,8 +492,29 @@ fn segment_impl(
         .filter(|v| body_grid.get(v))
         .map(|v| hull.centre(v))
         .collect();
+    Ok(mean_cov(&body).0)
+}
+
+fn segment_impl(
+    hull: &Hull,
+    p: &SegmentParams,
+    prior_wings: Option<[Vector3<f64>; 2]>,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<Segmentation, DigitizeError> {
+    let fail = |reason: String| DigitizeError::Frame { frame, reason };
+    if hull.voxels.is_empty() {
+        return Err(fail("the visual hull is empty".into()));
+    }
+    let hull_grid = Grid::new(&hull.voxels, 1);
+    // With the body pose known from neighbouring frames the template search starts there,
+    // and the eroded core (only a starting point) is not needed.
+    let core_centre = match prior {
+        Some((o, _)) => o,
+        None => eroded_body_centre(hull, &hull_grid, p, frame)?,
+    };
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
-    let (core_centre, _) = mean_cov(&body);
     let (body_origin, bframe, body_fill) = match seed {
         Some(sd) => {
             let local = fit_body_template(hull, &hull_grid, p, core_centre, None, Some(sd.0));
