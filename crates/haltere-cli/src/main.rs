@@ -4,6 +4,7 @@
 mod cmd;
 mod output;
 mod published;
+mod studies;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +28,10 @@ enum Command {
     Analyze(cmd::analyze::Args),
     /// Controllability gramian measures of a choice of inputs.
     Reach(cmd::reach::Args),
+    /// Every study of the dissertation: index.html, results.json and figures in one folder.
+    Reproduce(cmd::reproduce::Args),
+    /// One study of the dissertation, by name or file.
+    Study(cmd::study::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,6 +41,8 @@ fn main() -> std::process::ExitCode {
         Command::Linearize(args) => cmd::linearize::run(&args),
         Command::Analyze(args) => cmd::analyze::run(&args),
         Command::Reach(args) => cmd::reach::run(&args),
+        Command::Reproduce(args) => cmd::reproduce::run(&args),
+        Command::Study(args) => cmd::study::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

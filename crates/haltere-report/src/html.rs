@@ -18,7 +18,7 @@ pub fn escape(s: &str) -> String {
 pub fn fmt_num(x: Option<f64>) -> String {
     match x {
         None => "-".into(),
-        Some(v) if v == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(v) if v.abs() >= 1e5 || v.abs() < 1e-3 => format!("{v:.3e}"),
         Some(v) => {
             let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;

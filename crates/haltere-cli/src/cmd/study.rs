@@ -1,0 +1,45 @@
+//! `haltere study NAME`: one study of the dissertation, its comparison table in the terminal
+//! (or its results as JSON), optionally the report in a folder.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use crate::studies::{StudyFile, published};
+
+/// Arguments of `haltere study`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// An embedded study name (e.g. ch3-hover-longitudinal) or a study TOML file.
+    name: String,
+    /// Also write index.html, results.json and the figures into this folder.
+    #[arg(short = 'o', long)]
+    output: Option<PathBuf>,
+    /// Overwrite an existing output folder's files.
+    #[arg(long)]
+    force: bool,
+    /// Print results.json instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `haltere study`.
+pub fn run(args: &Args) -> Result<()> {
+    let study = StudyFile::load(&args.name)?;
+    let (path, doc) = published()?;
+    let result = study.run(&doc);
+    let results = haltere_report::Results::new(env!("CARGO_PKG_VERSION"), &path, vec![result]);
+    if let Some(dir) = &args.output {
+        super::reproduce::write_report(dir, &results, args.force)?;
+    }
+    if args.json {
+        print!("{}", results.to_json_string());
+    } else {
+        print!("{}", super::reproduce::comparison_table(&results));
+        print!("{}", haltere_report::terminal_summary(&results));
+    }
+    if results.summary.studies_failed > 0 {
+        anyhow::bail!("study {} failed", study.name);
+    }
+    Ok(())
+}

@@ -1,0 +1,338 @@
+//! Chapter 3: hovering Drosophila, longitudinal. Trim, the closed-form control derivatives
+//! (eq 3.21-3.26), the numerical stroke-averaged linearization, the static haltere loop
+//! (eq 6.3, `A_on = A - B K`), pole maps with Monte Carlo clouds of the published model
+//! (Table 3.5 Cramer-Rao deviations) and the handling-qualities table (Table 3.3).
+
+use anyhow::Result;
+use haltere_flight::Vehicle;
+use haltere_flight::analytic::hover_derivatives;
+use haltere_flight::average::Averager;
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_flight::trim::{TrimRequest, trim};
+use haltere_lti::StateSpace;
+use haltere_lti::feedback::{close_loop, gain_matrix};
+use haltere_lti::uncertainty::{Matrix, Parameter, pole_spread};
+use haltere_report::plot::{Mark, Series};
+use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
+
+use super::Params;
+use super::common::{
+    NEEDS_SYSID, eig, entry, model, not_yet, num, pole_map, pole_series, settings, strings, value,
+};
+
+/// Samples per stroke for the closed-form kinematic averages (fine enough that their
+/// quadrature error, O(1/n^2), is far below the 1 % comparisons).
+const ANALYTIC_SAMPLES: usize = 2048;
+
+/// Published closed forms are printed to 2-3 significant figures (0.5 %) and depend on
+/// the trimmed f0, Phi0 of a vehicle file the dissertation only partly states: 2 %.
+const ANALYTIC_REL: f64 = 0.02;
+
+/// Our male hover model closed with the static haltere gain (eq 6.3).
+pub fn haltere_on(v: &Vehicle, bare: &StateSpace) -> Result<StateSpace> {
+    let k = gain_matrix(
+        bare,
+        &[
+            ("phi_off", "q", v.spec.haltere.pitch_rate_to_stroke_offset),
+            ("beta", "q", v.spec.haltere.pitch_rate_to_stroke_plane),
+        ],
+    )?;
+    Ok(close_loop(bare, &k)?)
+}
+
+/// Table 3.5's entries as `(name, row, column)` of the (u, w, q, theta) model.
+pub const TABLE_3_5: [(&str, &str, &str); 9] = [
+    ("Xu", "u", "u"),
+    ("Zw", "w", "w"),
+    ("Mu", "q", "u"),
+    ("Mq", "q", "q"),
+    ("X_phioff", "u", "phi_off"),
+    ("X_beta", "u", "beta"),
+    ("Z_Phi", "w", "Phi"),
+    ("M_phioff", "q", "phi_off"),
+    ("M_beta", "q", "beta"),
+];
+
+/// `(value, Cramer-Rao %)` of a Table 3.5 / 4.2 / 6.1 style entry.
+pub fn cr_entry(doc: &toml::Table, sec: &str, table: &str, name: &str) -> Result<(f64, f64)> {
+    let v = super::common::nums(doc, sec, &format!("{table}.{name}"))?;
+    match v.as_slice() {
+        [x, cr, ..] => Ok((*x, *cr)),
+        _ => anyhow::bail!("[{sec}] {table}.{name} needs [value, CR %, ...]"),
+    }
+}
+
+/// Runs the study.
+pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
+    let v = Vehicle::load(&p.vehicle)?;
+    let avg = Averager::new(&v, settings(p))?;
+    let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
+    for (name, value, unit) in t.rows() {
+        r.number(&format!("trim/{name}_{unit}"), value);
+    }
+    r.notes.push(format!(
+        "Vehicle {} trimmed in hover: f = {:.1} Hz, Phi = {:.2} deg, phi_off = {:.2} deg, theta = {:.2} deg.",
+        v.name(),
+        t.inputs.get(haltere_flight::kinematics::Input::F),
+        t.inputs.get(haltere_flight::kinematics::Input::Phi).to_degrees(),
+        t.inputs.get(haltere_flight::kinematics::Input::PhiOff).to_degrees(),
+        t.theta_rad.to_degrees()
+    ));
+
+    // Closed forms (eq 3.23-3.26) against the dissertation's analytic values.
+    let hd = hover_derivatives(&v, &t, ANALYTIC_SAMPLES);
+    let sec = "hover_heave";
+    r.compare(Comparison::new(
+        "analytic/Z_f",
+        "eq 3.26",
+        "m/s^2/Hz",
+        hd.z_f,
+        num(doc, sec, "analytic_Z_f")?,
+        Tolerance::rel(ANALYTIC_REL),
+    ));
+    r.compare(
+        Comparison::new(
+            "analytic/Z_Phi",
+            "eq 3.26",
+            "m/s^2/rad",
+            hd.z_phi,
+            num(doc, sec, "analytic_Z_Phi")?,
+            Tolerance::rel(ANALYTIC_REL),
+        )
+        .because("-2 g / Phi0: our trimmed amplitude differs from the dissertation's 77.08 deg"),
+    );
+    r.compare(
+        Comparison::new(
+            "analytic/M_beta",
+            "sec 3.4.3.1",
+            "1/s^2",
+            hd.m_beta,
+            num(doc, sec, "analytic_M_beta")?,
+            Tolerance::rel(0.10),
+        )
+        .because(
+            "the dissertation evaluates the arm as r_a = 3/4 R; ours is the lift-weighted arm \
+             and the vehicle's hinge offset dz",
+        ),
+    );
+    for (k, x) in [
+        ("z_f", hd.z_f),
+        ("z_phi", hd.z_phi),
+        ("x_beta", hd.x_beta),
+        ("m_beta", hd.m_beta),
+        ("m_phioff", hd.m_phioff),
+        ("m_phioff_complete", hd.m_phioff_complete),
+        ("pitch_arm_m", hd.pitch_arm_m),
+        ("lift_coefficient", hd.lift_coefficient),
+    ] {
+        r.number(&format!("analytic/{k}"), x);
+    }
+
+    // Numerical linearization, bare and closed with the haltere gain.
+    let (bare, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
+    let bare = bare.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
+    let on = haltere_on(&v, &bare)?;
+    let sec = "hover_longitudinal_haltere_on";
+    for (name, row, col) in TABLE_3_5 {
+        let (theirs, cr) = cr_entry(doc, sec, "table_3_5", name)?;
+        let ours = entry(&on, row, col)?;
+        let mut c = Comparison::new(
+            format!("haltere_on/{name}"),
+            "Table 3.5",
+            if bare.state_index(col).is_ok() {
+                "A entry (SI)"
+            } else {
+                "B entry (SI, rad)"
+            },
+            ours,
+            theirs,
+            Tolerance::CramerRao { std_percent: cr },
+        );
+        c = match name {
+            "X_beta" => c.because(
+                "sign convention: our positive beta tilts the mean lift backward (X_beta = -g); \
+                 the identified value has the opposite sense and twice the magnitude (haltere and \
+                 coupling dynamics lumped in by the identification)",
+            ),
+            "Mu" | "Mq" | "Xu" | "Zw" => c.because(
+                "quasi-steady stroke-averaged derivative against one identified from the \
+                 within-stroke simulation; the published vehicle parameters are only partly stated",
+            ),
+            _ => c.because(
+                "quasi-steady stroke-averaged control derivative against an identified one",
+            ),
+        };
+        r.compare(c);
+        r.number(&format!("bare/{name}"), entry(&bare, row, col)?);
+    }
+    r.compare(
+        Comparison::new(
+            "heave/Z_w",
+            "Table 3.4",
+            "1/s",
+            entry(&on, "w", "w")?,
+            num(doc, "hover_heave", "identified_Z_w")?,
+            Tolerance::rel(0.10),
+        )
+        .because("quasi-steady heave damping against the identified one"),
+    );
+
+    // Poles: published matrices against printed poles; ours bare and haltere-on.
+    let published = model(doc, sec)?;
+    let printed = super::common::poles(doc, sec, "eigenvalues")?;
+    let pub_ev = eig(&published)?;
+    // Printed to 2 decimals on |lambda| >= 4.6: 0.5 % covers the rounding of A and poles.
+    r.compare_poles(PoleComparison::new(
+        "poles/published_matrix_vs_printed",
+        "eq 3.30, eq 3.32",
+        &pub_ev,
+        &printed,
+        0.005,
+    ));
+    let bare_ev = eig(&bare)?;
+    let on_ev = eig(&on)?;
+    r.compare_poles(
+        PoleComparison::new("poles/haltere_on", "eq 3.32", &on_ev, &printed, 0.10).because(
+            "our haltere-on model is the quasi-steady bare airframe with the static gain of eq 6.3, \
+             the published one is identified from the full simulation",
+        ),
+    );
+    for (i, z) in bare_ev.iter().enumerate() {
+        r.number(&format!("poles/bare/{i}/re"), z.re);
+        r.number(&format!("poles/bare/{i}/im"), z.im);
+    }
+
+    // Monte Carlo cloud of the published model from the Table 3.5 deviations of A.
+    let params: Vec<Parameter> = TABLE_3_5[..4]
+        .iter()
+        .map(|(name, row, col)| {
+            let (_, cr) = cr_entry(doc, sec, "table_3_5", name)?;
+            Ok(Parameter::new(&published, Matrix::A, row, col, cr)?)
+        })
+        .collect::<Result<_>>()?;
+    let spread = pole_spread(&published, &params, None, p.monte_carlo_samples, p.seed)?;
+    let cloud: Vec<(f64, f64)> = spread
+        .samples
+        .iter()
+        .flatten()
+        .map(|z| (z.re, z.im))
+        .collect();
+    r.number(
+        "monte_carlo/fraction_structure_kept",
+        spread.fraction_kept(),
+    );
+    r.figure(
+        "poles",
+        "Fig 3.16-3.17 style: poles of the published haltere-on model with the Monte Carlo spread of \
+         its Table 3.5 Cramer-Rao deviations (A entries), our haltere-on and bare-airframe models.",
+        pole_map(
+            "Hover longitudinal poles",
+            vec![
+                Series::new(
+                    &format!("published, {} draws of Table 3.5 CR", p.monte_carlo_samples),
+                    cloud,
+                    Mark::Dot,
+                ),
+                pole_series("published (eq 3.32)", &printed, Mark::Cross),
+                pole_series("ours, haltere on", &on_ev, Mark::Circle),
+                pole_series("ours, bare airframe", &bare_ev, Mark::Cross),
+            ],
+        )?,
+    );
+
+    handling_qualities(doc, &on, &published, r)?;
+
+    for (name, why) in [
+        ("Zw", "insensitivity % of Table 3.5"),
+        ("Z_Phi", "bare-airframe identification (Fig 3.8-3.14)"),
+    ] {
+        let (theirs, _) = cr_entry(doc, sec, "table_3_5", name)?;
+        not_yet(
+            r,
+            &format!("identified/{name}"),
+            "Table 3.5",
+            "",
+            theirs,
+            &format!("{why}: {NEEDS_SYSID}"),
+        );
+    }
+    not_yet(
+        r,
+        "identified/heave_Z_Phi",
+        "Table 3.4",
+        "m/s^2/rad",
+        num(doc, "hover_heave", "identified_Z_Phi")?,
+        &format!("heave identification with coherence: {NEEDS_SYSID}"),
+    );
+    Ok(())
+}
+
+/// Table 3.3 from our haltere-on model, and from the published one as a check of the
+/// margin code on the published matrices.
+fn handling_qualities(
+    doc: &toml::Table,
+    ours: &StateSpace,
+    published: &StateSpace,
+    r: &mut StudyResult,
+) -> Result<()> {
+    let sec = "hover_handling_qualities";
+    let columns = strings(doc, sec, "columns")?;
+    let ours_a = haltere_lti::analysis::analyze(ours.clone())?;
+    let pub_a = haltere_lti::analysis::analyze(published.clone())?;
+    for (pair, input, output) in [
+        ("beta_to_q", "beta", "q"),
+        ("phioff_to_q", "phi_off", "q"),
+        ("Phi_to_w", "Phi", "w"),
+        ("beta_to_u", "beta", "u"),
+        ("phioff_to_u", "phi_off", "u"),
+    ] {
+        let row = value(doc, sec, pair)?
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        for (which, analysis) in [("ours", &ours_a), ("published_model", &pub_a)] {
+            let Some(pq) = analysis
+                .responses
+                .iter()
+                .find(|x| x.input == input && x.output == output)
+            else {
+                continue;
+            };
+            let q = &pq.qualities;
+            let hz = |w: Option<f64>| w.map(|w| w / (2.0 * std::f64::consts::PI));
+            let values = [
+                q.margins.gain_margin_db,
+                q.margins.phase_margin_deg,
+                hz(q.bandwidth_gain_rad_s),
+                hz(q.bandwidth_phase_rad_s),
+                q.phase_delay_s.map(|s| 1e3 * s),
+            ];
+            for ((col, theirs), ours) in columns.iter().zip(&row).zip(values) {
+                let key = format!("handling_qualities/{which}/{pair}/{col}");
+                let theirs_f = match theirs {
+                    toml::Value::Float(f) => Some(*f),
+                    toml::Value::Integer(i) => Some(*i as f64),
+                    _ => None,
+                };
+                match (theirs_f, ours) {
+                    // Printed to 2 significant figures; margins of an identified model: 15 %.
+                    (Some(t), Some(o)) => r.compare(
+                        Comparison::new(&key, "Table 3.3", col.as_str(), o, t, Tolerance::Relative { rel: 0.15, abs: 0.5 })
+                            .because(if which == "ours" {
+                                "our quasi-steady haltere-on model has other poles and zeros than the identified one"
+                            } else {
+                                "the dissertation's margins came from identified frequency responses, not these rounded matrices"
+                            }),
+                    ),
+                    (Some(t), None) => r.compare(
+                        Comparison::new(&key, "Table 3.3", col.as_str(), f64::INFINITY, t, Tolerance::rel(0.15))
+                            .because("infinite here (no crossover on the grid), finite in the dissertation"),
+                    ),
+                    (None, Some(o)) => r.number(&format!("{key}/published_is_{}", theirs.as_str().unwrap_or("?")), o),
+                    (None, None) => {}
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,162 @@
+//! Chapter 4: hovering Drosophila, lateral-directional. Our stroke-averaged lateral model
+//! against Table 4.2, the closed-form roll control derivative (eq 4.5), and the poles of
+//! the published lateral models against the printed poles (eq 4.16).
+
+use anyhow::Result;
+use haltere_flight::Vehicle;
+use haltere_flight::analytic::hover_derivatives;
+use haltere_flight::average::Averager;
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_flight::trim::{TrimRequest, trim};
+use haltere_report::plot::Mark;
+use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
+use num_complex::Complex64;
+
+use super::Params;
+use super::ch3::cr_entry;
+use super::common::{
+    NEEDS_SYSID, eig, entry, model, not_yet, num, pole_map, pole_series, poles, settings,
+};
+
+/// Table 4.2 (and 6.1) entries as `(name, row, column)` of the (v, p, phi, r) model.
+pub const TABLE_4_2: [(&str, &str, &str); 6] = [
+    ("Yv", "v", "v"),
+    ("Lv", "p", "v"),
+    ("Lp", "p", "p"),
+    ("Nr", "r", "r"),
+    ("L_Phi_d", "p", "Phi_d"),
+    ("N_beta_d", "r", "beta_d"),
+];
+
+/// Compares our lateral model with a Table 4.2 / 6.1 style table.
+pub fn compare_lateral(
+    doc: &toml::Table,
+    sec: &str,
+    table: &str,
+    source: &str,
+    group: &str,
+    ours: &haltere_lti::StateSpace,
+    r: &mut StudyResult,
+) -> Result<()> {
+    for (name, row, col) in TABLE_4_2 {
+        let (theirs, cr) = cr_entry(doc, sec, table, name)?;
+        r.compare(
+            Comparison::new(
+                format!("{group}/{name}"),
+                source,
+                if ours.state_index(col).is_ok() {
+                    "A entry (SI)"
+                } else {
+                    "B entry (SI, rad)"
+                },
+                entry(ours, row, col)?,
+                theirs,
+                Tolerance::CramerRao { std_percent: cr },
+            )
+            .because(
+                "quasi-steady stroke-averaged bare-airframe derivative against one identified with \
+                 the haltere loop closed",
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// Runs the study.
+pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
+    let v = Vehicle::load(&p.vehicle)?;
+    let avg = Averager::new(&v, settings(p))?;
+    let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
+    let (lat, _) = linearize(&avg, &t, StateSet::Lateral)?;
+    let lat = lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?;
+    let sec = "hover_lateral_haltere_on";
+    compare_lateral(doc, sec, "table_4_2", "Table 4.2", "lateral", &lat, r)?;
+
+    let hd = hover_derivatives(&v, &t, 2048);
+    r.compare(
+        Comparison::new(
+            "analytic/L_Phi_d_magnitude",
+            "eq 4.5",
+            "1/s^2",
+            hd.l_phi_d.abs(),
+            num(doc, sec, "analytic_L_Phi_d_magnitude")?,
+            Tolerance::rel(0.10),
+        )
+        .because(
+            "the dissertation evaluates eq 4.5 with C_L = 1.8 and I_xx = 5.9e-13; ours uses the \
+             vehicle file's trimmed effective C_L, arm and inertia",
+        ),
+    );
+    r.number("analytic/L_Phi_d_complete", hd.l_phi_d_complete);
+
+    // Published models against printed poles: the decoupled yaw and roll models (eq 4.13,
+    // 4.14) against eq 4.16 (printed to 0.1 on |lambda| >= 23: 1 %).
+    let roll = model(doc, &format!("{sec}.roll"))?;
+    let mut decoupled = eig(&roll)?;
+    decoupled.push(Complex64::new(num(doc, sec, "yaw_N_r")?, 0.0));
+    let printed = poles(doc, sec, "decoupled_poles")?;
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/published_decoupled_vs_printed",
+            "eq 4.13, 4.14, 4.16",
+            &decoupled,
+            &printed,
+            0.01,
+        )
+        .because("several published signs were inferred from these poles (published.toml signs_inferred)"),
+    );
+    let coupled = eig(&model(doc, sec)?)?;
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/published_coupled_vs_decoupled",
+            "eq 4.15, 4.16",
+            &coupled,
+            &printed,
+            0.05,
+        )
+        .because("the coupled model's cross terms move the poles a little"),
+    );
+    let ours = eig(&lat)?;
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/ours_bare_vs_published",
+            "eq 4.16",
+            &ours,
+            &printed,
+            0.10,
+        )
+        .because(
+            "ours is the bare airframe without the haltere roll and yaw loops; the published model \
+             is identified with the halteres on",
+        ),
+    );
+    r.figure(
+        "poles",
+        "Fig 4.8-4.9 style: lateral poles of the published models and of our bare-airframe model.",
+        pole_map(
+            "Hover lateral-directional poles",
+            vec![
+                pole_series("published, eq 4.16", &printed, Mark::Cross),
+                pole_series("published coupled (eq 4.15)", &coupled, Mark::Circle),
+                pole_series("ours, bare airframe", &ours, Mark::Cross),
+            ],
+        )?,
+    );
+    not_yet(
+        r,
+        "identified/yaw_N_r",
+        "eq 4.13",
+        "1/s",
+        num(doc, sec, "yaw_N_r")?,
+        &format!("tethered yaw-only identification: {NEEDS_SYSID}"),
+    );
+    not_yet(
+        r,
+        "fct/N_r",
+        "sec 4.3 (Hedrick et al. 2009)",
+        "1/s",
+        num(doc, sec, "fct_model_N_r")?,
+        "the flapping counter-torque estimate is not implemented",
+    );
+    Ok(())
+}

@@ -1,0 +1,252 @@
+//! Chapter 5: quasi-steady against CFD. Stroke-averaged X, Z, M over perturbations in u, w
+//! and q at the Chapter 5 kinematics (untrimmed, as the chapter does), their slopes by a
+//! 5-point finite difference and by least-squares regression (Fig 5.2-5.4), next to the
+//! quasi-steady and CFD columns of Table 5.1, and the poles of the resulting models
+//! (Fig 5.6).
+
+use anyhow::Result;
+use haltere_flight::Vehicle;
+use haltere_flight::aero::BodyMotion;
+use haltere_flight::average::Averager;
+use haltere_flight::kinematics::Input;
+use haltere_lti::StateSpace;
+use haltere_report::plot::{Mark, Plot, Series};
+use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
+use nalgebra::Vector3;
+
+use super::Params;
+use super::common::{eig, num, nums, pole_map, pole_series, settings, strings};
+
+/// Half-widths of the perturbation sweeps: 0.1 m/s in u and w (a tenth of the hover
+/// induced velocity scale, sqrt(m g / (2 rho A_disk)) ~ 1 m/s) and 10 rad/s in q (a wing-tip
+/// speed change of q R ~ 0.03 m/s, against a mean tip speed 4 Phi f R ~ 1.5 m/s).
+const HALF_WIDTH: [f64; 3] = [0.1, 0.1, 10.0];
+
+/// `(X/m, Z/m, M/I_yy)` of the averaged loads at a perturbation.
+fn loads(
+    avg: &Averager<'_>,
+    v: &Vehicle,
+    inputs: &haltere_flight::kinematics::Inputs,
+    which: usize,
+    x: f64,
+) -> Result<[f64; 3]> {
+    let mut vel = Vector3::zeros();
+    let mut rates = Vector3::zeros();
+    match which {
+        0 => vel.x = x,
+        1 => vel.z = x,
+        _ => rates.y = x,
+    }
+    let l = avg.load(
+        &BodyMotion {
+            velocity_m_s: vel,
+            rates_rad_s: rates,
+        },
+        inputs,
+    )?;
+    let m = v.mass_kg();
+    Ok([
+        l.force_n.x / m,
+        l.force_n.z / m,
+        l.moment_n_m.y / v.spec.body.inertia_yy_kg_m2,
+    ])
+}
+
+/// Least-squares slope of y on x.
+pub fn regression_slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// The longitudinal A from Table 5.1 style derivatives named `Xu, Zu, ..., Mq` (gravity
+/// in `X_theta`, hover, theta0 = 0).
+///
+/// # Errors
+/// A derivative missing from `names`.
+pub fn derivative_model(names: &[String], d: &[f64], g: f64) -> Result<StateSpace> {
+    let get = |k: String| -> Result<f64> {
+        names
+            .iter()
+            .position(|n| *n == k)
+            .and_then(|i| d.get(i).copied())
+            .ok_or_else(|| anyhow::anyhow!("derivative {k} missing"))
+    };
+    let mut a = faer::Mat::zeros(4, 4);
+    for (i, load) in ["X", "Z", "M"].iter().enumerate() {
+        for (j, var) in ["u", "w", "q"].iter().enumerate() {
+            a[(i, j)] = get(format!("{load}{var}"))?;
+        }
+    }
+    a[(0, 3)] = -g;
+    a[(3, 2)] = 1.0;
+    Ok(StateSpace::new(
+        a,
+        faer::Mat::zeros(4, 0),
+        ["u", "w", "q", "theta"].map(String::from).to_vec(),
+        vec![],
+    )?)
+}
+
+/// Runs the study.
+pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
+    let sec = "hover_cfd_comparison";
+    let v = Vehicle::load(&p.vehicle)?;
+    let avg = Averager::new(&v, settings(p))?;
+    let mut inputs = v.nominal_inputs();
+    inputs.set(
+        Input::Phi,
+        num(doc, sec, "kinematics.Phi_deg")?.to_radians(),
+    );
+    inputs.set(Input::F, num(doc, sec, "kinematics.f_hz")?);
+    r.notes.push(format!(
+        "Kinematics of Chapter 5: Phi = {} deg, f = {} Hz, the vehicle file's pitch program \
+         (alpha_max and zeta of the chapter are not imposed), untrimmed. Sweeps: +-{} m/s in u and w, \
+         +-{} rad/s in q, {} points.",
+        num(doc, sec, "kinematics.Phi_deg")?,
+        num(doc, sec, "kinematics.f_hz")?,
+        HALF_WIDTH[0],
+        HALF_WIDTH[2],
+        p.sweep_points
+    ));
+    let names = strings(doc, sec, "derivatives")?;
+    let qs = nums(doc, sec, "quasi_steady")?;
+    let cfd = nums(doc, sec, "cfd")?;
+    anyhow::ensure!(
+        names.len() == 9 && qs.len() == 9 && cfd.len() == 9,
+        "[{sec}] needs 9 derivatives"
+    );
+    let mut fd = vec![f64::NAN; names.len()];
+    let mut reg = vec![f64::NAN; names.len()];
+    let n = p.sweep_points.max(5);
+    for (var, (&hw, vname)) in HALF_WIDTH
+        .iter()
+        .zip(["u (m/s)", "w (m/s)", "q (rad/s)"])
+        .enumerate()
+    {
+        // 5-point central stencil, O(h^4): (f(-2h) - 8 f(-h) + 8 f(h) - f(2h)) / 12 h, h = hw / 2.
+        let h = hw / 2.0;
+        let f = |k: f64| loads(&avg, &v, &inputs, var, k * h);
+        let (m2, m1, p1, p2) = (f(-2.0)?, f(-1.0)?, f(1.0)?, f(2.0)?);
+        let xs: Vec<f64> = (0..n)
+            .map(|i| -hw + 2.0 * hw * i as f64 / (n - 1) as f64)
+            .collect();
+        let ys: Vec<[f64; 3]> = xs
+            .iter()
+            .map(|&x| loads(&avg, &v, &inputs, var, x))
+            .collect::<Result<_>>()?;
+        for load in 0..3 {
+            let key = format!("{}{}", ["X", "Z", "M"][load], ["u", "w", "q"][var]);
+            let idx = names
+                .iter()
+                .position(|n| *n == key)
+                .ok_or_else(|| anyhow::anyhow!("[{sec}] derivatives lack {key}"))?;
+            fd[idx] = (m2[load] - 8.0 * m1[load] + 8.0 * p1[load] - p2[load]) / (12.0 * h);
+            let y: Vec<f64> = ys.iter().map(|y| y[load]).collect();
+            let slope = regression_slope(&xs, &y);
+            reg[idx] = slope;
+            let y0 = y.iter().sum::<f64>() / y.len() as f64;
+            let lname = ["X/m (m/s^2)", "Z/m (m/s^2)", "M/I_yy (1/s^2)"][load];
+            let plot = Plot::new(
+                &format!(
+                    "{} against {}",
+                    &lname[..lname.find(' ').unwrap_or(0)],
+                    &vname[..1]
+                ),
+                vname,
+                lname,
+            )
+            .with(Series::new(
+                "stroke-averaged quasi-steady",
+                xs.iter().copied().zip(y.iter().copied()).collect(),
+                Mark::Circle,
+            ))
+            .with(Series::new(
+                &format!("regression, slope {slope:.4}"),
+                vec![(-hw, y0 - slope * hw), (hw, y0 + slope * hw)],
+                Mark::Line,
+            ));
+            r.figure(
+                &format!("load-{key}"),
+                &format!("Fig 5.2-5.4 style: {lname} over {vname}, with its regression line."),
+                plot.to_svg(420, 300)
+                    .map_err(|e| anyhow::anyhow!("drawing {key}: {e}"))?,
+            );
+        }
+    }
+    for (i, name) in names.iter().enumerate() {
+        r.number(&format!("finite_difference/{name}"), fd[i]);
+        r.number(&format!("regression/{name}"), reg[i]);
+        // Floor for published zeros: 1 % of the largest entry of the same load (X, Z or M)
+        // in that column.
+        let load = &name[..1];
+        let floor = |col: &[f64]| {
+            0.01 * names
+                .iter()
+                .zip(col)
+                .filter(|(n, _)| n.starts_with(load))
+                .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
+        };
+        r.compare(
+            Comparison::new(
+                format!("quasi_steady/{name}"),
+                "Table 5.1 (quasi-steady)",
+                "SI per unit mass or inertia",
+                fd[i],
+                qs[i],
+                Tolerance::Relative { rel: 0.10, abs: floor(&qs) },
+            )
+            .because("the chapter's pitch program (alpha_max 45 deg, zeta 66 deg) and vehicle parameters are not all in the vehicle file"),
+        );
+        r.compare(
+            Comparison::new(
+                format!("cfd/{name}"),
+                "Table 5.1 (CFD)",
+                "SI per unit mass or inertia",
+                fd[i],
+                cfd[i],
+                Tolerance::Relative { rel: 0.10, abs: floor(&cfd) },
+            )
+            .because("quasi-steady blade elements omit wake capture, rotational lift and added mass, which the CFD resolves"),
+        );
+    }
+    let g = v.gravity();
+    let ours_ev = eig(&derivative_model(&names, &fd, g)?)?;
+    let qs_ev = eig(&derivative_model(&names, &qs, g)?)?;
+    let cfd_ev = eig(&derivative_model(&names, &cfd, g)?)?;
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/ours_vs_quasi_steady",
+            "Table 5.1, Fig 5.6",
+            &ours_ev,
+            &qs_ev,
+            0.10,
+        )
+        .because("from the derivative differences above"),
+    );
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/ours_vs_cfd",
+            "Table 5.1, Fig 5.6",
+            &ours_ev,
+            &cfd_ev,
+            0.10,
+        )
+        .because("quasi-steady against CFD derivatives"),
+    );
+    r.figure(
+        "poles",
+        "Fig 5.6 style: bare-airframe poles from our derivatives and from Table 5.1's columns.",
+        pole_map(
+            "Quasi-steady and CFD poles",
+            vec![
+                pole_series("Table 5.1 quasi-steady", &qs_ev, Mark::Cross),
+                pole_series("Table 5.1 CFD", &cfd_ev, Mark::Cross),
+                pole_series("ours", &ours_ev, Mark::Circle),
+            ],
+        )?,
+    );
+    Ok(())
+}

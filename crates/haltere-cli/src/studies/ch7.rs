@@ -1,0 +1,179 @@
+//! Chapter 7: reachability. The u_d input added to our haltere-on hover longitudinal model,
+//! controllability of every input combination, and the gramian measures `det X_c^(1/2)` and
+//! `||X_c^(1/2)||_F` on the (u, q, theta) subsystem with inputs in degrees (Table 7.1,
+//! eq 7.2-7.10); the reachable-set ellipsoids projected on (u, q) (Fig 7.2).
+
+use anyhow::Result;
+use haltere_flight::Vehicle;
+use haltere_flight::average::Averager;
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_flight::trim::{TrimRequest, trim};
+use haltere_lti::StateSpace;
+use haltere_lti::control::{combination, rank_combinations};
+use haltere_report::plot::{Mark, Plot, Series};
+use haltere_report::{Comparison, StudyResult, Tolerance};
+
+use super::Params;
+use super::common::{model, num, settings, strings};
+
+const STATES: [&str; 3] = ["u", "q", "theta"];
+
+fn in_degrees(mut ss: StateSpace, inputs: &[&str]) -> Result<StateSpace> {
+    for u in inputs {
+        ss.scale_input(u, std::f64::consts::PI / 180.0, "deg")?;
+    }
+    Ok(ss)
+}
+
+/// The published combination names in our input names.
+fn ours_name(n: &str) -> &str {
+    if n == "beta_c" { "beta" } else { n }
+}
+
+/// Points on the (u, q) projection of the ellipsoid `{x : x^T W^-1 x <= 1}`: `L [cos t, sin t]`
+/// with `L L^T` the (u, q) block of W.
+fn ellipse(w: &[Vec<f64>]) -> Vec<(f64, f64)> {
+    let l11 = w[0][0].sqrt();
+    let l21 = w[1][0] / l11;
+    let l22 = (w[1][1] - l21 * l21).max(0.0).sqrt();
+    (0..=120)
+        .map(|i| {
+            let t = 2.0 * std::f64::consts::PI * i as f64 / 120.0;
+            (l11 * t.cos(), l21 * t.cos() + l22 * t.sin())
+        })
+        .collect()
+}
+
+/// Runs the study.
+pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
+    let v = Vehicle::load(&p.vehicle)?;
+    let avg = Averager::new(&v, settings(p))?;
+    let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
+    let (bare, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
+    let bare = bare.subsystem(
+        &["u", "w", "q", "theta"],
+        &["Phi", "beta", "phi_off", "u_d"],
+    )?;
+    let on = in_degrees(
+        super::ch3::haltere_on(&v, &bare)?,
+        &["beta", "phi_off", "u_d"],
+    )?;
+    let published = in_degrees(
+        model(doc, "hover_longitudinal_haltere_on")?,
+        &["beta", "phi_off"],
+    )?;
+
+    // Controllability of every combination on the full (u, w, q, theta) model.
+    for c in rank_combinations(
+        &on,
+        &["u", "w", "q", "theta"],
+        &["Phi", "beta", "phi_off", "u_d"],
+    )? {
+        let key = format!("controllability/{}", c.inputs.join("+"));
+        r.number(&format!("{key}/rank"), c.rank.rank as f64);
+    }
+    r.notes.push(
+        "Controllability rank of every combination of (Phi, beta, phi_off, u_d) on our (u, w, q, theta) \
+         haltere-on model is under numbers/controllability; Phi alone reaches only w."
+            .into(),
+    );
+
+    let sec = "reachability";
+    let mut plot = Plot::new(
+        "Reachable sets on (u, q), unit input energy in deg",
+        "u (m/s)",
+        "q (rad/s)",
+    );
+    for combo in ["u1", "u2", "u3", "u4"] {
+        let names = strings(doc, sec, &format!("combinations.{combo}"))?;
+        let inputs: Vec<&str> = names.iter().map(|s| ours_name(s)).collect();
+        let det_t = num(doc, sec, &format!("det_sqrt_gramian.{combo}"))?;
+        let fro_t = num(doc, sec, &format!("frobenius_sqrt_gramian.{combo}"))?;
+        let c = combination(&on, &STATES, &inputs)?;
+        r.number(&format!("{combo}/rank"), c.rank.rank as f64);
+        match &c.reachability {
+            Some(re) => {
+                let why = "our quasi-steady haltere-on model, not the identified one; u_d's column is \
+                           not printed in the dissertation";
+                r.compare(
+                    Comparison::new(
+                        format!("ours/{combo}/det_sqrt_gramian"),
+                        "Table 7.1",
+                        "deg-scaled",
+                        re.det_sqrt_gramian,
+                        det_t,
+                        Tolerance::rel(0.10),
+                    )
+                    .because(why),
+                );
+                r.compare(
+                    Comparison::new(
+                        format!("ours/{combo}/frobenius_sqrt_gramian"),
+                        "Table 7.1",
+                        "deg-scaled",
+                        re.frobenius_sqrt_gramian,
+                        fro_t,
+                        Tolerance::rel(0.10),
+                    )
+                    .because(why),
+                );
+                plot.series.push(Series::new(
+                    &format!("ours {combo}: {}", inputs.join(", ")),
+                    ellipse(&re.gramian),
+                    Mark::Line,
+                ));
+            }
+            None => {
+                let why = c.reachability_error.clone().unwrap_or_default();
+                r.compare(Comparison::not_reproduced(
+                    format!("ours/{combo}/det_sqrt_gramian"),
+                    "Table 7.1",
+                    "deg-scaled",
+                    det_t,
+                    format!("no gramian: {why}"),
+                ));
+            }
+        }
+        if combo == "u1" {
+            let pc = combination(&published, &STATES, &inputs)?;
+            if let Some(re) = &pc.reachability {
+                // Printed to 0.01 on 5.87 and 17.04: half a unit of the last digit, 0.1 %.
+                r.compare(Comparison::new(
+                    "published/u1/det_sqrt_gramian",
+                    "Table 7.1",
+                    "deg-scaled",
+                    re.det_sqrt_gramian,
+                    det_t,
+                    Tolerance::rel(0.001),
+                ));
+                r.compare(Comparison::new(
+                    "published/u1/frobenius_sqrt_gramian",
+                    "Table 7.1",
+                    "deg-scaled",
+                    re.frobenius_sqrt_gramian,
+                    fro_t,
+                    Tolerance::rel(0.001),
+                ));
+                plot.series.push(Series::new(
+                    "published model u1",
+                    ellipse(&re.gramian),
+                    Mark::Line,
+                ));
+            }
+        } else {
+            r.compare(Comparison::not_reproduced(
+                format!("published/{combo}/det_sqrt_gramian"),
+                "Table 7.1",
+                "deg-scaled",
+                det_t,
+                "the u_d column of the published B is not printed",
+            ));
+        }
+    }
+    r.figure(
+        "ellipsoids",
+        "Fig 7.2 style: projections on (u, q) of the reachable sets of unit input energy (inputs in deg).",
+        plot.to_svg(640, 440).map_err(|e| anyhow::anyhow!("drawing ellipsoids: {e}"))?,
+    );
+    Ok(())
+}

@@ -1,0 +1,183 @@
+//! Chapter 8: forward flight, Calliphora. Level-flight trim at 2.18 m/s, our longitudinal
+//! model against eq 8.1-8.2 and Table 8.1, and the roll and yaw damping and control
+//! derivatives at 0, 1 and 2 m/s against Tables 8.2-8.3.
+
+use anyhow::Result;
+use haltere_flight::Vehicle;
+use haltere_flight::average::Averager;
+use haltere_flight::kinematics::Input;
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_flight::trim::{TrimRequest, trim};
+use haltere_report::plot::{Mark, Plot, Series};
+use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
+
+use super::Params;
+use super::common::{
+    NEEDS_SYSID, eig, entry, model, not_yet, num, nums, pole_map, pole_series, poles, settings,
+};
+
+/// Table 8.1's entries as `(name, row, column)`.
+const TABLE_8_1: [(&str, &str, &str); 15] = [
+    ("Xu", "u", "u"),
+    ("Zu", "w", "u"),
+    ("Zw", "w", "w"),
+    ("Mu", "q", "u"),
+    ("Mw", "q", "w"),
+    ("Mq", "q", "q"),
+    ("X_beta", "u", "beta"),
+    ("X_phioff", "u", "phi_off"),
+    ("X_Phi", "u", "Phi"),
+    ("Z_beta", "w", "beta"),
+    ("Z_phioff", "w", "phi_off"),
+    ("Z_Phi", "w", "Phi"),
+    ("M_beta", "q", "beta"),
+    ("M_phioff", "q", "phi_off"),
+    ("M_Phi", "q", "Phi"),
+];
+
+/// Identified values without a printed uncertainty: a stated 10 %.
+const IDENTIFIED_REL: f64 = 0.10;
+
+/// Runs the study.
+pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
+    let v = Vehicle::load("calliphora")?;
+    let avg = Averager::new(&v, settings(p))?;
+    let sec = "forward_longitudinal";
+    let speed = num(doc, sec, "trim.u")?;
+    let t = trim(&avg, &TrimRequest::for_vehicle(&v, speed))?;
+    let trim_why = "the dissertation trims its simulation with a stabilizing controller and its own \
+                    Calliphora kinematics; ours is the stroke-averaged model with the vehicle file's";
+    r.compare(
+        Comparison::new(
+            "trim/phi_off_deg",
+            "Fig 8.2",
+            "deg",
+            t.inputs.get(Input::PhiOff).to_degrees(),
+            num(doc, sec, "trim.phi_off_c_deg")?,
+            Tolerance::rel(IDENTIFIED_REL),
+        )
+        .because(trim_why),
+    );
+    r.compare(
+        Comparison::new(
+            "trim/theta_deg",
+            "Fig 8.2",
+            "deg",
+            t.theta_rad.to_degrees(),
+            num(doc, sec, "trim.theta_deg")?,
+            Tolerance::Relative {
+                rel: IDENTIFIED_REL,
+                abs: 0.5,
+            },
+        )
+        .because(trim_why),
+    );
+    for (name, value, unit) in t.rows() {
+        r.number(&format!("trim/{name}_{unit}"), value);
+    }
+
+    let (lon, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
+    let lon = lon.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
+    for (name, row, col) in TABLE_8_1 {
+        r.compare(
+            Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", entry(&lon, row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, Tolerance::rel(IDENTIFIED_REL))
+                .because("quasi-steady stroke-averaged derivative against one identified in closed loop from the within-stroke simulation"),
+        );
+    }
+    let printed = poles(doc, sec, "poles")?;
+    let pub_ev = eig(&model(doc, sec)?)?;
+    // printed to 4 decimals: the matrix (3 significant figures) sets the tolerance, 1 %.
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/published_matrix_vs_printed",
+            "eq 8.1, eq 8.2",
+            &pub_ev,
+            &printed,
+            0.01,
+        )
+        .because("the published matrix is rounded to 3 figures and four signs were inferred"),
+    );
+    let ours = eig(&lon)?;
+    r.compare_poles(
+        PoleComparison::new("poles/ours_vs_published", "eq 8.2", &ours, &printed, 0.10)
+            .because("quasi-steady bare airframe against the identified model"),
+    );
+    r.figure(
+        "poles",
+        "Fig 8.3 style: forward-flight longitudinal poles at 2.18 m/s.",
+        pole_map(
+            "Calliphora longitudinal poles, 2.18 m/s",
+            vec![
+                pole_series("published (eq 8.2)", &printed, Mark::Cross),
+                pole_series("ours", &ours, Mark::Circle),
+            ],
+        )?,
+    );
+
+    // Roll and yaw over speed.
+    let lsec = "forward_lateral";
+    let speeds = nums(doc, lsec, "speeds")?;
+    let cols = [
+        ("roll_damping_Lp", "p", "p"),
+        ("roll_control_L_Phi_d", "p", "Phi_d"),
+        ("yaw_damping_Nr", "r", "r"),
+        ("yaw_control_N_beta_d", "r", "beta_d"),
+    ];
+    let mut ours_by: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cols.len()];
+    let mut theirs_by: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cols.len()];
+    let use_speeds: Vec<(usize, f64)> = speeds
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, s)| p.speeds_m_s.contains(s))
+        .collect();
+    for (i, s) in use_speeds {
+        let ts = trim(&avg, &TrimRequest::for_vehicle(&v, s))?;
+        let (lat, _) = linearize(&avg, &ts, StateSet::Lateral)?;
+        for (c, (key, row, col)) in cols.iter().enumerate() {
+            let theirs = nums(doc, lsec, key)?[i];
+            let ours = entry(&lat, row, col)?;
+            ours_by[c].push((s, ours));
+            theirs_by[c].push((s, theirs));
+            r.compare(
+                Comparison::new(
+                    format!("lateral/{key}/{s}_m_s"),
+                    "Tables 8.2-8.3",
+                    "SI, rad",
+                    ours,
+                    theirs,
+                    Tolerance::rel(IDENTIFIED_REL),
+                )
+                .because("quasi-steady bare-airframe derivative against the identified one"),
+            );
+        }
+    }
+    for (c, (key, ..)) in cols.iter().enumerate().filter(|(c, _)| *c % 2 == 0) {
+        let plot = Plot::new(
+            key,
+            "u (m/s)",
+            if key.contains("Lp") {
+                "L_p (1/s)"
+            } else {
+                "N_r (1/s)"
+            },
+        )
+        .with(Series::new("published", theirs_by[c].clone(), Mark::Cross))
+        .with(Series::new("ours", ours_by[c].clone(), Mark::Line));
+        r.figure(
+            key,
+            &format!("Tables 8.2-8.3: {key} over forward speed."),
+            plot.to_svg(420, 300)
+                .map_err(|e| anyhow::anyhow!("drawing {key}: {e}"))?,
+        );
+    }
+    not_yet(
+        r,
+        "roll_to_yaw_ratio/u_d_minus6deg",
+        "Fig 8.8",
+        "",
+        num(doc, lsec, "roll_to_yaw_ratio.u_d_minus6deg")?,
+        &format!("induced yaw in simulated roll manoeuvres: {NEEDS_SYSID}"),
+    );
+    Ok(())
+}

@@ -1,0 +1,148 @@
+//! Reading published numbers and building the pieces every study uses.
+
+use anyhow::{Context, Result, anyhow};
+use haltere_flight::average::AverageSettings;
+use haltere_lti::StateSpace;
+use haltere_report::plot::{Mark, Plot, Series};
+use haltere_report::{Comparison, StudyResult};
+use num_complex::Complex64;
+
+use super::Params;
+
+/// Why identification results are not reproduced yet.
+pub const NEEDS_SYSID: &str = "needs frequency-domain identification from simulated sweeps \
+     (within-stroke simulator and identification crate), not yet part of haltere";
+
+fn section<'a>(doc: &'a toml::Table, sec: &str) -> Result<&'a toml::Table> {
+    doc.get(sec)
+        .and_then(toml::Value::as_table)
+        .with_context(|| format!("published.toml has no [{sec}]"))
+}
+
+fn as_f64(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// A value `doc[sec][key]` (dotted keys descend into inline tables).
+pub fn value<'a>(doc: &'a toml::Table, sec: &str, key: &str) -> Result<&'a toml::Value> {
+    let mut t = section(doc, sec)?;
+    let mut parts = key.split('.').peekable();
+    loop {
+        let k = parts.next().ok_or_else(|| anyhow!("empty key"))?;
+        let v = t
+            .get(k)
+            .with_context(|| format!("published.toml [{sec}] has no {key}"))?;
+        if parts.peek().is_none() {
+            return Ok(v);
+        }
+        t = v
+            .as_table()
+            .with_context(|| format!("[{sec}] {key}: {k} is not a table"))?;
+    }
+}
+
+/// A number `doc[sec][key]`.
+pub fn num(doc: &toml::Table, sec: &str, key: &str) -> Result<f64> {
+    as_f64(value(doc, sec, key)?).with_context(|| format!("[{sec}] {key} is not a number"))
+}
+
+/// An array of numbers.
+pub fn nums(doc: &toml::Table, sec: &str, key: &str) -> Result<Vec<f64>> {
+    value(doc, sec, key)?
+        .as_array()
+        .with_context(|| format!("[{sec}] {key} is not an array"))?
+        .iter()
+        .map(|v| as_f64(v).with_context(|| format!("[{sec}] {key}: {v} is not a number")))
+        .collect()
+}
+
+/// An array of strings.
+pub fn strings(doc: &toml::Table, sec: &str, key: &str) -> Result<Vec<String>> {
+    value(doc, sec, key)?
+        .as_array()
+        .with_context(|| format!("[{sec}] {key} is not an array"))?
+        .iter()
+        .map(|v| {
+            v.as_str()
+                .map(str::to_string)
+                .with_context(|| format!("[{sec}] {key}: {v} is not a string"))
+        })
+        .collect()
+}
+
+/// Poles `[[re, im], ...]`.
+pub fn poles(doc: &toml::Table, sec: &str, key: &str) -> Result<Vec<Complex64>> {
+    value(doc, sec, key)?
+        .as_array()
+        .with_context(|| format!("[{sec}] {key} is not an array"))?
+        .iter()
+        .map(|p| {
+            let xs: Vec<f64> = p
+                .as_array()
+                .map(|a| a.iter().filter_map(as_f64).collect())
+                .unwrap_or_default();
+            match xs.as_slice() {
+                [re, im] => Ok(Complex64::new(*re, *im)),
+                _ => Err(anyhow!("[{sec}] {key}: {p} is not [re, im]")),
+            }
+        })
+        .collect()
+}
+
+/// A published model.
+pub fn model(doc: &toml::Table, name: &str) -> Result<StateSpace> {
+    Ok(haltere_lti::table::state_space_from_toml(doc, name)?)
+}
+
+/// `A[row][col]` when `col` is a state, else `B[row][col]`.
+pub fn entry(ss: &StateSpace, row: &str, col: &str) -> Result<f64> {
+    let i = ss.state_index(row)?;
+    Ok(match ss.state_index(col) {
+        Ok(j) => ss.a[(i, j)],
+        Err(_) => ss.b[(i, ss.input_index(col)?)],
+    })
+}
+
+/// Averaging settings with the study's overrides.
+pub fn settings(p: &Params) -> AverageSettings {
+    let mut s = AverageSettings::default();
+    if let Some(n) = p.time_steps {
+        s.time_steps = n;
+    }
+    if let Some(n) = p.blade_elements {
+        s.blade_elements = n;
+    }
+    s
+}
+
+/// Eigenvalues of a model's A.
+pub fn eig(ss: &StateSpace) -> Result<Vec<Complex64>> {
+    Ok(haltere_lti::modes::eigenvalues(&ss.a)?)
+}
+
+/// Points of a pole set.
+pub fn pts(p: &[Complex64]) -> Vec<(f64, f64)> {
+    p.iter().map(|z| (z.re, z.im)).collect()
+}
+
+/// A pole map with the given series.
+pub fn pole_map(title: &str, series: Vec<Series>) -> Result<String> {
+    let mut plot = Plot::new(title, "Re (rad/s)", "Im (rad/s)");
+    plot.series = series;
+    plot.to_svg(640, 440)
+        .map_err(|e| anyhow!("drawing {title}: {e}"))
+}
+
+/// A pole series.
+pub fn pole_series(label: &str, p: &[Complex64], mark: Mark) -> Series {
+    Series::new(label, pts(p), mark)
+}
+
+/// Records a published number not reproduced yet.
+pub fn not_yet(r: &mut StudyResult, key: &str, source: &str, unit: &str, theirs: f64, why: &str) {
+    r.compare(Comparison::not_reproduced(key, source, unit, theirs, why));
+}
