@@ -106,7 +106,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "analytic/M_beta",
             "sec 3.4.3.1",
             "1/s^2",
-            hd.m_beta,
+            -hd.m_beta,
             num(doc, sec, "analytic_M_beta")?,
             Tolerance::rel(0.10),
         )
@@ -118,8 +118,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     for (k, x) in [
         ("z_f", hd.z_f),
         ("z_phi", hd.z_phi),
-        ("x_beta", hd.x_beta),
-        ("m_beta", hd.m_beta),
+        ("x_beta_haltere_sense", hd.x_beta),
+        ("m_beta_haltere_sense", hd.m_beta),
         ("m_phioff", hd.m_phioff),
         ("m_phioff_complete", hd.m_phioff_complete),
         ("pitch_arm_m", hd.pitch_arm_m),
@@ -131,7 +131,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     // Numerical linearization, bare and closed with the haltere gain.
     let (bare, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
     let bare = bare.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
-    let on = haltere_on(&v, &bare)?;
+    let on = super::common::dissertation_convention(haltere_on(&v, &bare)?)?;
+    let bare = super::common::dissertation_convention(bare)?;
+    r.notes.push(super::common::BETA_CONVENTION.into());
     let sec = "hover_longitudinal_haltere_on";
     for (name, row, col) in TABLE_3_5 {
         let (theirs, cr) = cr_entry(doc, sec, "table_3_5", name)?;
@@ -150,9 +152,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         );
         c = match name {
             "X_beta" => c.because(
-                "sign convention: our positive beta tilts the mean lift backward (X_beta = -g); \
-                 the identified value has the opposite sense and twice the magnitude (haltere and \
-                 coupling dynamics lumped in by the identification)",
+                "ours is the lift tilt alone (|X_beta| = g); the identified value is twice that, with \
+                 the haltere loop and coupling lumped in by the identification",
             ),
             "Mu" | "Mq" | "Xu" | "Zw" => c.because(
                 "quasi-steady stroke-averaged derivative against one identified from the \
@@ -277,15 +278,26 @@ fn handling_qualities(
 ) -> Result<()> {
     let sec = "hover_handling_qualities";
     let columns = strings(doc, sec, "columns")?;
-    let ours_a = haltere_lti::analysis::analyze(ours.clone())?;
-    let pub_a = haltere_lti::analysis::analyze(published.clone())?;
-    for (pair, input, output) in [
-        ("beta_to_q", "beta", "q"),
-        ("phioff_to_q", "phi_off", "q"),
-        ("Phi_to_w", "Phi", "w"),
-        ("beta_to_u", "beta", "u"),
-        ("phioff_to_u", "phi_off", "u"),
+    // Table 3.3's q columns are the pitch-attitude responses, and where the primary control
+    // derivative is negative (M_beta, Z_Phi) the margins are those of the sign-reversed
+    // input (see the CLI test reversed_inputs_match_table_3_3_phase_margins).
+    let reversed = |ss: &StateSpace, input: &str, primary: &str| -> Result<StateSpace> {
+        let mut m = ss.clone();
+        if entry(ss, primary, input)? < 0.0 {
+            let unit = m.unit(input).to_string();
+            m.scale_input(input, -1.0, &unit)?;
+        }
+        Ok(m)
+    };
+    for (pair, input, output, primary) in [
+        ("beta_to_q", "beta", "theta", "q"),
+        ("phioff_to_q", "phi_off", "theta", "q"),
+        ("Phi_to_w", "Phi", "w", "w"),
+        ("beta_to_u", "beta", "u", "u"),
+        ("phioff_to_u", "phi_off", "u", "u"),
     ] {
+        let ours_a = haltere_lti::analysis::analyze(reversed(ours, input, primary)?)?;
+        let pub_a = haltere_lti::analysis::analyze(reversed(published, input, primary)?)?;
         let row = value(doc, sec, pair)?
             .as_array()
             .cloned()
@@ -323,6 +335,9 @@ fn handling_qualities(
                             } else {
                                 "the dissertation's margins came from identified frequency responses, not these rounded matrices"
                             }),
+                    ),
+                    (Some(t), None) if col.starts_with("phase_delay") => r.compare(
+                        Comparison::not_reproduced(&key, "Table 3.3", col.as_str(), t, "the phase delay is undefined here (no -180 deg crossing); the dissertation prints 0 for such pairs"),
                     ),
                     (Some(t), None) => r.compare(
                         Comparison::new(&key, "Table 3.3", col.as_str(), f64::INFINITY, t, Tolerance::rel(0.15))

@@ -68,7 +68,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let avg = Averager::new(&v, settings(p))?;
     let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
     let (lat, _) = linearize(&avg, &t, StateSet::Lateral)?;
-    let lat = lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?;
+    let lat = super::common::dissertation_convention(
+        lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
+    )?;
+    r.notes.push(super::common::BETA_CONVENTION.into());
     let sec = "hover_lateral_haltere_on";
     compare_lateral(doc, sec, "table_4_2", "Table 4.2", "lateral", &lat, r)?;
 

@@ -113,7 +113,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let favg = Averager::new(&female, settings(p))?;
     let ft = trim(&favg, &TrimRequest::for_vehicle(&female, 0.0))?;
     let (flat, _) = linearize(&favg, &ft, StateSet::Lateral)?;
-    let flat = flat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?;
+    let flat = super::common::dissertation_convention(
+        flat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
+    )?;
     let fsec = "hover_lateral_female";
     super::ch4::compare_lateral(
         doc,

@@ -77,7 +77,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     }
 
     let (lon, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
-    let lon = lon.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
+    let lon = super::common::dissertation_convention(
+        lon.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?,
+    )?;
+    r.notes.push(super::common::BETA_CONVENTION.into());
     for (name, row, col) in TABLE_8_1 {
         r.compare(
             Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", entry(&lon, row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, Tolerance::rel(IDENTIFIED_REL))
@@ -133,7 +136,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         .collect();
     for (i, s) in use_speeds {
         let ts = trim(&avg, &TrimRequest::for_vehicle(&v, s))?;
-        let (lat, _) = linearize(&avg, &ts, StateSet::Lateral)?;
+        let lat =
+            super::common::dissertation_convention(linearize(&avg, &ts, StateSet::Lateral)?.0)?;
         for (c, (key, row, col)) in cols.iter().enumerate() {
             let theirs = nums(doc, lsec, key)?[i];
             let ours = entry(&lat, row, col)?;
