@@ -163,3 +163,44 @@ fn errors_name_the_problem() {
     assert!(!ok && err.contains("already exists"), "{err}");
     std::fs::remove_file(&path).expect("cleanup");
 }
+
+#[test]
+fn reproduce_writes_the_report_and_refuses_to_overwrite() {
+    let dir = std::env::temp_dir().join(format!("haltere-reproduce-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().expect("utf-8 temp path");
+    let (ok, stdout, stderr) = haltere(&["reproduce", "-o", d, "--only", "ch7-reachability"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("ch7-reachability/published/u1/det_sqrt_gramian"));
+    let html = std::fs::read_to_string(dir.join("index.html")).expect("index.html");
+    assert!(html.contains("<svg") && html.contains("u (m/s)"));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).expect("results"))
+            .expect("json");
+    assert_eq!(v["schema"], "haltere-results");
+    assert!(dir.join("ch7-reachability-ellipsoids.svg").is_file());
+    let (ok, _, stderr) = haltere(&["reproduce", "-o", d, "--only", "ch7-reachability"]);
+    assert!(!ok && stderr.contains("--force"), "{stderr}");
+    let (ok, _, stderr) = haltere(&[
+        "reproduce",
+        "-o",
+        d,
+        "--only",
+        "ch7-reachability",
+        "--force",
+    ]);
+    assert!(ok, "{stderr}");
+    std::fs::remove_dir_all(&dir).expect("cleanup");
+}
+
+#[test]
+fn study_json_names_every_not_reproduced_reason() {
+    let v = json(&["study", "ch4-hover-lateral", "--json"]);
+    let comps = v["studies"][0]["comparisons"]
+        .as_array()
+        .expect("comparisons");
+    for c in comps.iter().filter(|c| c["status"] == "not_reproduced") {
+        assert!(c["reason"].as_str().is_some_and(|r| !r.is_empty()), "{c}");
+        assert!(c["ours"].is_null());
+    }
+}

@@ -82,14 +82,20 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     // Closed forms (eq 3.23-3.26) against the dissertation's analytic values.
     let hd = hover_derivatives(&v, &t, ANALYTIC_SAMPLES);
     let sec = "hover_heave";
-    r.compare(Comparison::new(
-        "analytic/Z_f",
-        "eq 3.26",
-        "m/s^2/Hz",
-        hd.z_f,
-        num(doc, sec, "analytic_Z_f")?,
-        Tolerance::rel(ANALYTIC_REL),
-    ));
+    r.compare(
+        Comparison::new(
+            "analytic/Z_f",
+            "eq 3.26",
+            "m/s^2/Hz",
+            hd.z_f,
+            num(doc, sec, "analytic_Z_f")?,
+            Tolerance::rel(ANALYTIC_REL),
+        )
+        .because(format!(
+            "-2 g / f0: our hover trims at f0 = {:.1} Hz; the dissertation's value is for 200 Hz",
+            t.inputs.get(haltere_flight::kinematics::Input::F)
+        )),
+    );
     r.compare(
         Comparison::new(
             "analytic/Z_Phi",
