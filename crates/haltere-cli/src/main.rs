@@ -4,6 +4,7 @@
 mod cmd;
 mod output;
 mod published;
+mod studies;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +38,10 @@ enum Command {
     Floquet(cmd::floquet::Args),
     /// Identify a linear model from a recorded run (frequency-domain, CIFER cost).
     Identify(cmd::identify::Args),
+    /// Every study of the dissertation: index.html, results.json and figures in one folder.
+    Reproduce(cmd::reproduce::Args),
+    /// One study of the dissertation, by name or file.
+    Study(cmd::study::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,6 +56,8 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Floquet(args) => cmd::floquet::run(&args),
         Command::Identify(args) => cmd::identify::run(&args),
+        Command::Reproduce(args) => cmd::reproduce::run(&args),
+        Command::Study(args) => cmd::study::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

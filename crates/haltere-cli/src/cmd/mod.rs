@@ -8,5 +8,7 @@ pub mod identify;
 pub mod kinematics;
 pub mod linearize;
 pub mod reach;
+pub mod reproduce;
 pub mod simulate;
+pub mod study;
 pub mod trim;
