@@ -148,6 +148,32 @@ mod tests {
         f.max(m)
     }
 
+    /// For both embedded vehicles under a perturbed motion: the load at the default `n` is
+    /// within 1e-4 of the load at `reference`, and closer than the load at `coarse` (so the
+    /// agreement is a real convergence, not luck).
+    fn assert_converges(
+        with: impl Fn(usize) -> AverageSettings,
+        default: usize,
+        reference: usize,
+        coarse: usize,
+    ) {
+        for name in ["drosophila-male", "calliphora"] {
+            let v = Vehicle::load(name).unwrap();
+            let motion = perturbed_motion(&v);
+            let inputs = v.nominal_inputs();
+            let at = |n| {
+                Averager::new(&v, with(n))
+                    .unwrap()
+                    .load(&motion, &inputs)
+                    .unwrap()
+            };
+            let exact = at(reference);
+            let err = rel_diff(&at(default), &exact);
+            assert!(err < 1e-4, "{name}: {err}");
+            assert!(rel_diff(&at(coarse), &exact) > err, "{name}");
+        }
+    }
+
     /// Stroke-averaged loads converge in the element count: the default (12) is within
     /// 1e-4 of a 96-element reference for a perturbed motion. The element integrand
     /// carries sqrt-type endpoint behaviour of the flow angle only through smooth functions,
@@ -155,27 +181,12 @@ mod tests {
     /// identification and the published numbers (three significant figures) need.
     #[test]
     fn element_convergence() {
-        for name in ["drosophila-male", "calliphora"] {
-            let v = Vehicle::load(name).unwrap();
-            let motion = perturbed_motion(&v);
-            let inputs = v.nominal_inputs();
-            let at = |n| {
-                let s = AverageSettings {
-                    blade_elements: n,
-                    time_steps: 512,
-                    ..Default::default()
-                };
-                Averager::new(&v, s)
-                    .unwrap()
-                    .load(&motion, &inputs)
-                    .unwrap()
-            };
-            let reference = at(96);
-            let err = rel_diff(&at(DEFAULT_BLADE_ELEMENTS), &reference);
-            assert!(err < 1e-4, "{name}: {err}");
-            // and the error falls as elements are added (a real convergence, not luck)
-            assert!(rel_diff(&at(4), &reference) > err);
-        }
+        let with = |n| AverageSettings {
+            blade_elements: n,
+            time_steps: 512,
+            ..Default::default()
+        };
+        assert_converges(with, DEFAULT_BLADE_ELEMENTS, 96, 4);
     }
 
     /// The periodic trapezoidal rule converges in the time-step count: the default (512)
@@ -184,25 +195,11 @@ mod tests {
     /// kinks (C_D(|alpha|) at alpha = 0) that body motion adds near reversal.
     #[test]
     fn time_convergence() {
-        for name in ["drosophila-male", "calliphora"] {
-            let v = Vehicle::load(name).unwrap();
-            let motion = perturbed_motion(&v);
-            let inputs = v.nominal_inputs();
-            let at = |n| {
-                let s = AverageSettings {
-                    time_steps: n,
-                    ..Default::default()
-                };
-                Averager::new(&v, s)
-                    .unwrap()
-                    .load(&motion, &inputs)
-                    .unwrap()
-            };
-            let reference = at(4096);
-            let err = rel_diff(&at(DEFAULT_TIME_STEPS), &reference);
-            assert!(err < 1e-4, "{name}: {err}");
-            assert!(rel_diff(&at(32), &reference) > err);
-        }
+        let with = |n| AverageSettings {
+            time_steps: n,
+            ..Default::default()
+        };
+        assert_converges(with, DEFAULT_TIME_STEPS, 4096, 32);
     }
 
     #[test]

@@ -265,14 +265,17 @@ pub fn trim(avg: &Averager<'_>, req: &TrimRequest) -> Result<Trim, FlightError> 
     let (mut r, mut load) = problem.residual(&z)?;
     let mut iterations = 0;
     while r.norm() > req.tolerance {
-        if iterations == max_iter {
-            return Err(FlightError::TrimNotConverged {
+        let stalled = |iterations, r: &Vector3<f64>, z: &Vector3<f64>, condition: String| {
+            FlightError::TrimNotConverged {
                 condition,
                 iterations,
                 residual: r.norm(),
                 tolerance: req.tolerance,
-                last: problem.describe(&z),
-            });
+                last: problem.describe(z),
+            }
+        };
+        if iterations == max_iter {
+            return Err(stalled(iterations, &r, &z, condition));
         }
         iterations += 1;
         // Forward-difference Jacobian; steps ~ sqrt(eps) of each unknown's scale.
@@ -329,13 +332,7 @@ pub fn trim(avg: &Averager<'_>, req: &TrimRequest) -> Result<Trim, FlightError> 
             });
         }
         if !accepted {
-            return Err(FlightError::TrimNotConverged {
-                condition,
-                iterations,
-                residual: r.norm(),
-                tolerance: req.tolerance,
-                last: problem.describe(&z),
-            });
+            return Err(stalled(iterations, &r, &z, condition));
         }
     }
     let inputs = problem.inputs(&z);
