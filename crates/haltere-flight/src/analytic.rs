@@ -98,6 +98,12 @@ struct StrokeMoments {
     side: f64,
     /// <|phi_dot| sin^2 phi>
     side_weight: f64,
+    /// <s_L phi_dot^2 C_L sin(phi)>
+    lift_sin: f64,
+    /// <sign(phi_dot) phi_dot^2 C_D cos(phi)>
+    drag_cos: f64,
+    /// <sign(phi_dot) phi_dot^2 C_D sin^2(phi)>
+    drag_sin2: f64,
 }
 
 fn stroke_moments(vehicle: &Vehicle, inp: &WingInputs, n: usize) -> StrokeMoments {
@@ -113,6 +119,9 @@ fn stroke_moments(vehicle: &Vehicle, inp: &WingInputs, n: usize) -> StrokeMoment
         drag_y_dphi: 0.0,
         side: 0.0,
         side_weight: 0.0,
+        lift_sin: 0.0,
+        drag_cos: 0.0,
+        drag_sin2: 0.0,
     };
     for k in 0..n {
         let t = k as f64 / (n as f64 * inp.f_hz);
@@ -140,6 +149,9 @@ fn stroke_moments(vehicle: &Vehicle, inp: &WingInputs, n: usize) -> StrokeMoment
         m.drag_y_dphi += 2.0 / amp * drag * sp + drag * cp * cwt;
         m.side += drag_coefficient(a) * s.phi_dot.abs() * sp * sp;
         m.side_weight += s.phi_dot.abs() * sp * sp;
+        m.lift_sin += lift * sp;
+        m.drag_cos += drag * cp;
+        m.drag_sin2 += drag * sp * sp;
     }
     let nf = n as f64;
     for x in [
@@ -152,6 +164,9 @@ fn stroke_moments(vehicle: &Vehicle, inp: &WingInputs, n: usize) -> StrokeMoment
         &mut m.drag_y_dphi,
         &mut m.side,
         &mut m.side_weight,
+        &mut m.lift_sin,
+        &mut m.drag_cos,
+        &mut m.drag_sin2,
     ] {
         *x /= nf;
     }
@@ -222,36 +237,13 @@ pub fn hover_derivatives(vehicle: &Vehicle, trim: &Trim, n: usize) -> HoverDeriv
         * amp
         * off.sin()
         / ixx;
-    let mut lift_sin = 0.0;
-    let mut drag_cos = 0.0;
-    let mut drag_sin2 = 0.0;
-    {
-        let programs = vehicle.programs();
-        for k in 0..n {
-            let t = k as f64 / (n as f64 * f0);
-            let st = programs.wing_state(&c, t);
-            let q = st.phi_dot * st.phi_dot;
-            let s_l = if st.alpha_g * st.phi_dot < 0.0 {
-                1.0
-            } else {
-                -1.0
-            };
-            let a = st.alpha_g.abs();
-            let (sp, cp) = st.phi.sin_cos();
-            lift_sin += s_l * q * lift_coefficient(a) * sp;
-            let drag = st.phi_dot.signum() * q * drag_coefficient(a);
-            drag_cos += drag * cp;
-            drag_sin2 += drag * sp * sp;
-        }
-    }
-    let nf = n as f64;
-    let l_phioff_d_complete = 2.0 * (k3 * lift_sin / nf - dz * k2 * drag_cos / nf) / ixx;
+    let l_phioff_d_complete = 2.0 * (k3 * sm.lift_sin - dz * k2 * sm.drag_cos) / ixx;
     // Eq 4.9: zero about beta_c = beta_d = 0 (the lift's vertical part changes only at second
     // order). Complete: tilting the right stroke plane by beta moves each element's height by
     // -r sin(phi) beta, so the drag's side force k2 <drag sin phi> gains a roll arm:
     // dL/dbeta_r = k3 <drag sin^2 phi>, and the left wing mirrors it.
     let l_beta_d = 0.0;
-    let l_beta_d_complete = 2.0 * k3 * drag_sin2 / nf / ixx;
+    let l_beta_d_complete = 2.0 * k3 * sm.drag_sin2 / ixx;
 
     let sideslip_cd = sm.side / sm.side_weight;
     let y_v = -(4.0 * rho * s * len * r1 * sideslip_cd * f0 / m) * (amp - amp.sin() * amp.cos());
