@@ -96,7 +96,7 @@ impl ModelInsect {
     /// Calliphorid blowfly in forward flight: wing length 9.5 mm and mean chord 3.0 mm
     /// (representative of *Calliphora* with R ~ 9-10 mm), r1hat = 0.49, r2hat = 0.55
     /// (Ellington 1984 dipteran range), body about 10 mm long, stroke plane 20 deg (the
-    /// dissertation's straight-and-level 19.5-21.4 deg, published.toml [digitization]),
+    /// dissertation's straight-and-level 19.5-21.4 deg, published.toml `[digitization]`),
     /// body angle 30 deg.
     pub fn calliphora() -> Self {
         let mm = 1e-3;
@@ -306,7 +306,7 @@ impl Kinematics {
         }
     }
 
-    /// Calliphorid forward flight (published.toml [digitization]): f = 213 Hz, stroke by
+    /// Calliphorid forward flight (published.toml `[digitization]`): f = 213 Hz, stroke by
     /// eq 2.2 with half of the 107-112 deg total amplitude and 3 deg offset, stretch 0.3;
     /// pitch square wave of 56 deg with u_d = (58.7 - 54.0)/2 deg (the fore/aft means).
     pub fn calliphora_forward() -> Self {
