@@ -182,7 +182,6 @@ pub fn wing_load(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::Inputs;
 
     #[test]
     fn coefficients_match_sane_dickinson_checks() {
@@ -243,7 +242,6 @@ mod tests {
                 );
             }
         }
-        let _ = Inputs::default();
     }
 
     #[test]

@@ -264,16 +264,13 @@ pub fn jacobians(avg: &Averager<'_>, trim: &Trim) -> Result<Jacobians, FlightErr
             b[i][j] = col[i];
         }
     }
-    for row in a.iter().chain(std::iter::empty()) {
-        for &x in row {
-            if !x.is_finite() {
-                return Err(FlightError::NotFinite {
-                    what: "a stability derivative".into(),
-                    value: x,
-                    context: "the linearization at trim".into(),
-                });
-            }
-        }
+    let entries = a.iter().flatten().chain(b.iter().flatten());
+    if let Some(&x) = entries.clone().find(|x| !x.is_finite()) {
+        return Err(FlightError::NotFinite {
+            what: "a stability or control derivative".into(),
+            value: x,
+            context: "the linearization at trim".into(),
+        });
     }
     Ok(Jacobians { a, b, step_check })
 }

@@ -761,10 +761,9 @@ mod tests {
         // chi = 90 deg swaps the body x and z moments (a rotation about y).
         let v = Vehicle::load("drosophila-male").unwrap();
         let b = &v.spec.body;
-        if b.hovering_angle_deg == 90.0 && b.inertia_xz_kg_m2 == 0.0 {
-            assert!((v.inertia_s[(0, 0)] - b.inertia_zz_kg_m2).abs() < 1e-25);
-            assert!((v.inertia_s[(2, 2)] - b.inertia_xx_kg_m2).abs() < 1e-25);
-        }
+        assert_eq!((b.hovering_angle_deg, b.inertia_xz_kg_m2), (90.0, 0.0));
+        assert!((v.inertia_s[(0, 0)] - b.inertia_zz_kg_m2).abs() < 1e-25);
+        assert!((v.inertia_s[(2, 2)] - b.inertia_xx_kg_m2).abs() < 1e-25);
         let mut spec: VehicleFile = toml::from_str(male_text()).unwrap();
         spec.body.hovering_angle_deg = 30.0;
         spec.body.inertia_xz_kg_m2 = 0.0;

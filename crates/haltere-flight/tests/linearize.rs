@@ -107,13 +107,11 @@ fn stroke_offset_trim_matches_eq_3_11() {
     // sin(phi_off) <lift cos(Phi cos wt)>, so eq 3.11 holds exactly with r_a the lift-weighted
     // arm. The trim tolerance (1e-10 of m g R) bounds the offset error to ~1e-10 / (r_a / R).
     for dx in [0.0, 1.0e-4, -2.0e-4] {
-        let v = vehicle_with(Some(("phase_deg = 24.0", "phase_deg = 0.0")));
         let text = haltere_flight::vehicle::EMBEDDED[0]
             .1
             .replacen("phase_deg = 24.0", "phase_deg = 0.0", 1)
             .replacen("dx_m = 0.0", &format!("dx_m = {dx:e}"), 1);
         let v2 = Vehicle::from_toml_str(&text, "dx variant").unwrap();
-        let _ = v;
         let (_, t) = trimmed(&v2, AverageSettings::default());
         let hd = hover_derivatives(&v2, &t, ANALYTIC_SAMPLES);
         let expected = eq_3_11_stroke_offset(0.0, dx, v2.spec.hinge.dz_m, hd.pitch_arm_m).unwrap();
@@ -318,7 +316,7 @@ fn step_size_and_quadrature_are_converged() {
     // 1e-3 relative for the stability derivatives the identification compares with (three
     // significant figures in the dissertation).
     let v = Vehicle::load("drosophila-male").unwrap();
-    let (t, j) = hover_jacobians(&v);
+    let (_, j) = hover_jacobians(&v);
     let fine = AverageSettings {
         time_steps: 1024,
         blade_elements: 24,
@@ -326,7 +324,6 @@ fn step_size_and_quadrature_are_converged() {
     };
     let (avg_f, t_f) = trimmed(&v, fine);
     let jf = jacobians(&avg_f, &t_f).unwrap();
-    let _ = t;
     for (r, c) in [
         (U, U),
         (W, W),
