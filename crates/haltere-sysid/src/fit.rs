@@ -13,12 +13,26 @@
 //!
 //! # Error bounds
 //! With `r(theta)` the weighted residuals (so that `sum r^2 = sum_l J_l`) and `R = dr/dtheta`
-//! (analytic: `dT = C M dA M B + C M dB - s dtau T`, `M = (sI - A)^-1`), the Fisher
-//! information is `F = R^T R / s^2` with the residual variance `s^2 = sum r^2 / (N - p)`
-//! estimated from the fit (`N` residuals, `p` parameters). Cramer-Rao standard deviation:
-//! `sqrt((F^-1)_ii)`; insensitivity (the one-at-a-time deviation that raises the cost by one
-//! residual variance, eq 11.33-11.35 of Tischler and Remple): `1 / sqrt(F_ii)`. Both are
-//! quoted in percent of the parameter value; guideline `CR <= 20 %`, insensitivity `<= 10 %`.
+//! (analytic: `dT = C M dA M B + C M dB - s dtau T`, `M = (sI - A)^-1`), CIFER's Fisher
+//! information is `F = R^T R / s^2` with one pooled residual variance
+//! `s^2 = sum r^2 / (N - p)` (`N` residuals, `p` parameters), and its Cramer-Rao bound is
+//! `sqrt((F^-1)_ii)`. That pooled form assumes every residual has the same variance, but
+//! the coherence weight `W_gamma` changes by at most a factor of two over `gamma^2` in
+//! `[0.6, 1]` while the variance of a response estimate, `(1 - gamma^2) / (2 n_d
+//! gamma^2)`, changes by orders of magnitude across the band. On sweep records of known
+//! models the pooled bound was 1.3-2 times smaller than the scatter of the estimates over
+//! noise seeds. The bound reported here is the standard deviation of the estimate itself,
+//! by the heteroscedasticity-consistent (sandwich) covariance
+//! `(R^T R)^-1 R^T diag(r_k^2 / (1 - h_kk)^2) R (R^T R)^-1`, `h_kk` the leverages
+//! (White 1980, Econometrica 48(4), eq 3; the small-sample form HC3 of MacKinnon and
+//! White 1985, J. Econometrics 29(3), which a fit of 20 points per response needs). It
+//! equals the Cramer-Rao bound when the weights are the inverse variances and stays
+//! honest when they are not. It also absorbs the part of a spectral bias
+//! that the model cannot follow. `tests/identify_known.rs` checks it against the Monte
+//! Carlo scatter. The insensitivity (the one-at-a-time deviation that raises the cost by
+//! one pooled residual variance, eq 11.33-11.35 of Tischler and Remple) stays
+//! `s / sqrt((R^T R)_ii)`. Both are quoted in percent of the parameter value; guideline
+//! `CR <= 20 %`, insensitivity `<= 10 %`.
 
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use num_complex::Complex64;
@@ -58,8 +72,9 @@ pub struct TfData {
 }
 
 /// Picks, for every output/input pair of `frf`, up to `points` log-spaced frequencies in
-/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` (the nearest such grid
-/// frequency to each log-spaced target, without repeats). Pairs without any usable frequency
+/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` in the longest
+/// coherent band ([`longest_band`]; the nearest such grid frequency to each log-spaced
+/// target, without repeats). Pairs without any usable frequency
 /// are returned as errors in the second list, so a caller can warn and go on.
 pub fn select(
     frf: &Frf,
@@ -83,6 +98,7 @@ pub fn select(
                         && frf.h_at(o, i, k).norm() > 0.0
                 })
                 .collect();
+            let usable = longest_band(&usable);
             let (Some(&lo), Some(&hi)) = (usable.first(), usable.last()) else {
                 skipped.push(SysidError::NoCoherentFrequency {
                     output: outputs.get(o).cloned().unwrap_or_default(),
@@ -124,6 +140,31 @@ pub fn select(
         }
     }
     (data, skipped)
+}
+
+/// Grid steps a coherent band may skip: four steps of the default grid (a quarter of the
+/// longest window's bin each) are one resolution bin, narrower than any dip a response
+/// of these models can have between its coherent stretches.
+pub const MAX_GAP_STEPS: usize = 4;
+
+/// The longest run of grid indices with no gap over [`MAX_GAP_STEPS`]. Fitting only a
+/// response's contiguous coherent band, as flight-test practice does, avoids the isolated
+/// points where noise alone lifted the coherence estimate over the threshold: those
+/// points are selected because their noise happened to align with the input, so their
+/// responses are biased (on the lateral test model, Y_v by -5 % and Y_Phi_d by -11 %
+/// over noise seeds, 1.3 bounds, against 0.1-0.2 % with the band rule).
+fn longest_band(idx: &[usize]) -> Vec<usize> {
+    let mut best: &[usize] = &[];
+    let mut start = 0;
+    for k in 1..=idx.len() {
+        if k == idx.len() || idx[k] - idx[k - 1] > MAX_GAP_STEPS {
+            if k - start > best.len() {
+                best = &idx[start..k];
+            }
+            start = k;
+        }
+    }
+    best.to_vec()
 }
 
 /// One identified parameter.
@@ -410,15 +451,27 @@ fn summarise(
         message: "the fitted model is singular at a fitted frequency".into(),
     })?;
     let dof = (r.len() as f64 - np as f64).max(1.0);
+    // Pooled residual variance, for the insensitivities.
     let var = r.norm_squared() / dof;
     let info = jac.transpose() * &jac;
-    let cov = info.clone().try_inverse();
+    let cov = info.clone().try_inverse().map(|bread| {
+        // Heteroscedasticity-consistent (sandwich) covariance: each residual's own square,
+        // inflated by its leverage `h_kk` (the diagonal of the hat matrix R (R^T R)^-1 R^T),
+        // stands in for its variance (MacKinnon and White 1985, HC3).
+        let jb = &jac * &bread;
+        let weighted = DMatrix::from_fn(r.len(), np, |k, a| {
+            let h: f64 = (0..np).map(|b| jb[(k, b)] * jac[(k, b)]).sum();
+            jac[(k, a)] * (r[k] / (1.0 - h).max(1e-3)).powi(2)
+        });
+        let meat = jac.transpose() * weighted;
+        &bread * meat * &bread
+    });
     let parameters = (0..np)
         .map(|i| {
             let v = theta[i];
             let fii = info[(i, i)];
             let cr_sd = match &cov {
-                Some(c) if c[(i, i)] >= 0.0 && fii > 0.0 => (var * c[(i, i)]).sqrt(),
+                Some(c) if c[(i, i)] >= 0.0 && fii > 0.0 => c[(i, i)].sqrt(),
                 _ => f64::INFINITY,
             };
             let ins = if fii > 0.0 {

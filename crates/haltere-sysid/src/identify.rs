@@ -107,8 +107,12 @@ pub fn responses(record: &Record, settings: &Settings) -> Result<Frf, SysidError
             spectra::spectral_matrix(&channels, fs, welch, &grid)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let comp = spectra::composite(&parts, record.inputs.len())?;
-    frf::mimo(&comp, record.inputs.len())
+    let q = record.inputs.len();
+    let frfs = parts
+        .iter()
+        .map(|p| frf::mimo(p, q))
+        .collect::<Result<Vec<_>, _>>()?;
+    frf::composite(&frfs, &settings.windows_s)
 }
 
 /// Selected points of every transfer function (and the pairs skipped for lack of

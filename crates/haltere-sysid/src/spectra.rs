@@ -97,7 +97,9 @@ pub struct SpectralMatrix {
     pub channels: usize,
     /// `G` stored frequency-major: entry `(k, i, j)` at `k c^2 + i c + j`.
     pub g: Vec<Complex64>,
-    /// Number of averaged segments at each frequency (fractional for a composite).
+    /// Equivalent number of independent averages at each frequency (fractional): the
+    /// segment count reduced for the correlation of overlapping tapered segments
+    /// ([`equivalent_averages`]); for a composite, the weighted mean over its windows.
     pub averages: Vec<f64>,
     /// The window length(s) in seconds that made the estimate.
     pub window_s: Vec<f64>,
@@ -354,9 +356,41 @@ pub fn spectral_matrix(
         freq_hz,
         channels: c,
         g,
-        averages: vec![segments as f64; nf],
+        averages: vec![equivalent_averages(&window, step, segments); nf],
         window_s: vec![len as f64 / fs_hz],
     })
+}
+
+/// The equivalent number of independent averages of a Welch estimate from `segments`
+/// segments tapered by `window` and `step` samples apart: `K / (1 + 2 sum_{m=1}^{K-1}
+/// (1 - m/K) rho(m step)^2)` with `rho(d) = sum_n w_n w_{n+d} / sum_n w_n^2` (Welch 1967,
+/// IEEE Trans. Audio Electroacoust. 15(2), eq 11; Percival and Walden 1993, eq 292b).
+/// Overlapping segments share samples, so their periodograms are correlated: with a Hann
+/// taper, 50 % overlap keeps 95 % of the segments' worth, CIFER's 80 % only 42 %. The
+/// random error of spectra, responses and coherence, and through them the composite
+/// weights and the parameter bounds, depend on this count.
+pub fn equivalent_averages(window: &[f64], step: usize, segments: usize) -> f64 {
+    let len = window.len();
+    let energy: f64 = window.iter().map(|w| w * w).sum();
+    if segments == 0 || energy <= 0.0 || step == 0 {
+        return segments as f64;
+    }
+    let k = segments as f64;
+    let mut sum = 0.0;
+    for m in 1..segments {
+        let d = m * step;
+        if d >= len {
+            break;
+        }
+        let rho = window[..len - d]
+            .iter()
+            .zip(&window[d..])
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            / energy;
+        sum += (1.0 - m as f64 / k) * rho * rho;
+    }
+    k / (1.0 + 2.0 * sum)
 }
 
 /// Coherence is capped at this value when forming composite weights, so noise-free records
@@ -450,6 +484,29 @@ pub fn composite(parts: &[SpectralMatrix], n_inputs: usize) -> Result<SpectralMa
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Welch's equivalent averages against closed forms: without overlap the segments are
+    /// disjoint and count fully; a Hann taper at 50 % overlap has `rho = 1/6` between
+    /// neighbours only, so `K / (1 + 2 (1 - 1/K) / 36)`.
+    #[test]
+    fn equivalent_averages_match_closed_forms() {
+        let w = hann(1000);
+        assert_eq!(equivalent_averages(&w, 1000, 7), 7.0);
+        let k = 9.0;
+        let rho = w[..500]
+            .iter()
+            .zip(&w[500..])
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            / w.iter().map(|v| v * v).sum::<f64>();
+        // hann() is the periodic taper, for which rho(N/2) = 1/6 up to O(1/N^2).
+        assert!((rho - 1.0 / 6.0).abs() < 1e-5, "rho = {rho}");
+        let expected = k / (1.0 + 2.0 * (1.0 - 1.0 / k) / 36.0);
+        assert!((equivalent_averages(&w, 500, 9) - expected).abs() < 1e-3);
+        // CIFER's 80 % overlap keeps about 42 % of the segment count (1 / 2.37).
+        let r = equivalent_averages(&w, 200, 200) / 200.0;
+        assert!((r - 1.0 / 2.373).abs() < 0.01, "ratio {r}");
+    }
 
     fn lcg_noise(n: usize, seed: u64) -> Vec<f64> {
         let mut s = seed;

@@ -97,31 +97,49 @@ fn first_order_heave() {
     check_within_3_cr(&fit, &truth);
 }
 
-/// Bounds scale with the noise: a quarter of the noise gives bounds well under half.
+/// Bounds scale with the noise. Where every fitted point stays coherent (noise 0.1 and
+/// 0.025 of the output RMS share the band), the response errors, and so the bounds, scale
+/// with the noise: a quarter of the noise should give a quarter of the bound, plus the
+/// noise-free floor of the record's own spectral bias (a bound of 0.011 on Z_w at zero
+/// noise, 15 % of that at 0.1); we ask for under 0.4. From 0.1 to 0.4 the coherent band
+/// itself narrows (points under gamma^2 = 0.6 drop out), and the Monte Carlo scatter over
+/// 24 seeds grows only 1.5-fold (0.068 to 0.103 on Z_w), so there the bounds need only
+/// grow.
 #[test]
 fn cramer_rao_bounds_shrink_with_noise() {
     let (noisy, _) = heave(0.4, 2);
-    let (clean, _) = heave(0.1, 2);
-    for (a, b) in noisy.parameters.iter().zip(&clean.parameters) {
-        eprintln!("{}: CR sd {} -> {}", a.name, a.cr_sd, b.cr_sd);
+    let (mid, _) = heave(0.1, 2);
+    let (clean, _) = heave(0.025, 2);
+    for ((a, b), c) in noisy
+        .parameters
+        .iter()
+        .zip(&mid.parameters)
+        .zip(&clean.parameters)
+    {
+        eprintln!(
+            "{}: CR sd {} -> {} -> {}",
+            a.name, a.cr_sd, b.cr_sd, c.cr_sd
+        );
+        assert!(b.cr_sd < a.cr_sd, "{}: {} vs {}", a.name, b.cr_sd, a.cr_sd);
         assert!(
-            b.cr_sd < 0.5 * a.cr_sd,
+            c.cr_sd < 0.4 * b.cr_sd,
             "{}: {} vs {}",
             a.name,
-            b.cr_sd,
-            a.cr_sd
+            c.cr_sd,
+            b.cr_sd
         );
     }
 }
 
-/// Known gap: on this record X_beta lands 3.5 Cramer-Rao deviations from the truth. With
-/// noise-free data the same chain is biased by 0.3-2.4 % (sweep leakage in the windowed
-/// spectra), and the bounds, which treat the 20 points per response as independent, look
-/// optimistic by about a factor of two across seeds. Kept, and run with `--ignored`, until
-/// the bounds account for point-to-point correlation.
 #[test]
-#[ignore = "Cramer-Rao bounds optimistic here (X_beta at 3.5 sd); see the doc comment"]
 fn hover_longitudinal_haltere_on() {
+    let (fit, truth) = longitudinal(3);
+    check_within_3_cr(&fit, &truth);
+}
+
+/// The published hover longitudinal model (Faruque 2011, eq 3.30-3.32) identified from a
+/// sweep record with noise seed `seed`.
+fn longitudinal(seed: u64) -> (FitResult, std::collections::BTreeMap<String, f64>) {
     let truth = published_model("hover_longitudinal_haltere_on");
     let free = LONGITUDINAL_FREE;
     let outs = ["u", "w", "q", "theta"];
@@ -129,14 +147,60 @@ fn hover_longitudinal_haltere_on() {
     let rec = sweep_record(
         &truth,
         &outs,
-        &plan(&[0.05, 0.01, 0.01], 0.15, 15.0, 40.0, 150.0, 0.1, 3),
+        &plan(&[0.05, 0.01, 0.01], 0.15, 15.0, 40.0, 150.0, 0.1, seed),
     );
     let fit = identify::identify(&rec, &s, &settings(0.2, 14.0)).expect("longitudinal fit");
-    check_within_3_cr(&fit, &truth_values(&truth, &free));
+    (fit, truth_values(&truth, &free))
+}
+
+/// The bounds are honest: over noise seeds, each parameter's scatter matches its mean
+/// reported bound and its mean error is small against it. With 12 records the ratio of
+/// scatter to true deviation is distributed as `sqrt(chi2_11 / 11)`, inside [0.45, 1.75]
+/// with probability 0.999 at either end, so a correct bound fails this only by a 1-in-1000
+/// draw; the pooled-variance bound of CIFER gave ratios of 1.3-2.0 here. The mean of 12
+/// errors has a sampling deviation of 0.29 bounds; a mean error under 2 bounds keeps a
+/// record's chance of falling outside 3 bounds under one in six.
+#[test]
+fn cramer_rao_bounds_match_monte_carlo_scatter() {
+    let runs: Vec<_> = (100..112).map(longitudinal).collect();
+    let truth = &runs[0].1;
+    let n = runs.len() as f64;
+    for (i, p) in runs[0].0.parameters.iter().enumerate() {
+        let values: Vec<f64> = runs.iter().map(|(f, _)| f.parameters[i].value).collect();
+        let mean = values.iter().sum::<f64>() / n;
+        let scatter = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let bound = runs.iter().map(|(f, _)| f.parameters[i].cr_sd).sum::<f64>() / n;
+        let t = truth[&p.name];
+        eprintln!(
+            "{:>10}: scatter / bound {:.2}, mean error / bound {:+.2}",
+            p.name,
+            scatter / bound,
+            (mean - t) / bound
+        );
+        assert!(
+            (0.45..=1.75).contains(&(scatter / bound)),
+            "{}: scatter {scatter} vs bound {bound}",
+            p.name
+        );
+        assert!(
+            (mean - t).abs() <= 2.0 * bound,
+            "{}: mean {mean} vs truth {t}, bound {bound}",
+            p.name
+        );
+    }
 }
 
 #[test]
 fn hover_lateral_haltere_on() {
+    // Several noise seeds, so that passing does not rest on one lucky record (seeds 1 and
+    // 6 are the two of 1..=8 with the largest deviations, 2.7 bounds).
+    for seed in [1, 4, 6] {
+        eprintln!("seed {seed}");
+        lateral(seed);
+    }
+}
+
+fn lateral(seed: u64) {
     let truth = published_model("hover_lateral_haltere_on");
     // The six derivatives of Table 4.2 (Faruque 2011) plus the side-force control.
     let free = [
@@ -153,7 +217,7 @@ fn hover_lateral_haltere_on() {
     let rec = sweep_record(
         &truth,
         &outs,
-        &plan(&[0.01, 0.005], 0.2, 40.0, 30.0, 1000.0, 0.1, 4),
+        &plan(&[0.01, 0.005], 0.2, 40.0, 30.0, 1000.0, 0.1, seed),
     );
     let set = settings(0.3, 35.0);
     let frf = identify::responses(&rec, &set).expect("responses");

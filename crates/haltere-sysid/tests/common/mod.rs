@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use faer::Mat;
 use haltere_lti::StateSpace;
 use haltere_sysid::identify::Record;
-use haltere_sysid::signal::{Sweep, SweepLaw};
+use haltere_sysid::signal::{Sweep, SweepLaw, decimate};
 use haltere_sysid::sim::{Hold, simulate};
 use haltere_sysid::structure::{RawEntry, Structure};
 use rand::SeedableRng;
@@ -166,10 +166,21 @@ pub struct SweepPlan {
     pub seed: u64,
 }
 
+/// Simulation rate over record rate in [`sweep_record`]: the interpolation droop is then
+/// `sinc^2(f / (4 fs))`, under 0.2 % at the top of every test band.
+pub const OVERSAMPLE: usize = 4;
+
 /// One input at a time swept (log sweep `f0..f1` over `sweep_s` with 1 s fades, then
 /// `settle_s` of zero before and after, so the lowest frequencies sit inside the analysis
-/// windows rather than at the tapered record edge), the segments concatenated; outputs simulated exactly (linear hold)
+/// windows rather than at the tapered record edge), the segments concatenated; outputs
 /// plus white measurement noise of `noise_frac` times each output's RMS.
+///
+/// The model is simulated exactly for a linearly interpolated input at
+/// [`OVERSAMPLE`] times `fs_hz`, and every channel, input and output alike, is then
+/// decimated to `fs_hz` through the same anti-aliasing filter, as a data system would. At
+/// `fs_hz` itself the interpolation would be part of the measured system: its sampled
+/// response is `H(jw) sinc^2(f / fs)`, a 2.8 % droop at 14 Hz sampled at 150 Hz that
+/// biased the identified derivatives by about 1 %.
 pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> Record {
     let m = truth.n_inputs();
     let SweepPlan {
@@ -190,9 +201,9 @@ pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> R
         fade_s: 1.0,
         law: SweepLaw::Log,
     }
-    .sample(fs_hz)
+    .sample(fs_hz * OVERSAMPLE as f64)
     .expect("valid sweep");
-    let quiet = (settle_s * fs_hz) as usize;
+    let quiet = (settle_s * fs_hz) as usize * OVERSAMPLE;
     let seg = sweep.len() + 2 * quiet;
     let mut inputs = vec![vec![0.0; seg * m]; m];
     for (j, u) in inputs.iter_mut().enumerate() {
@@ -200,7 +211,11 @@ pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> R
             u[j * seg + quiet + k] = amplitudes[j] * v;
         }
     }
-    let y = simulate(truth, &inputs, 1.0 / fs_hz, Hold::Linear, &[]).expect("simulation");
+    let dt_s = 1.0 / (fs_hz * OVERSAMPLE as f64);
+    let y = simulate(truth, &inputs, dt_s, Hold::Linear, &[]).expect("simulation");
+    let down = |x: &[f64]| decimate(x, OVERSAMPLE).expect("factor is positive");
+    let inputs: Vec<Vec<f64>> = inputs.iter().map(|u| down(u)).collect();
+    let y: Vec<Vec<f64>> = y.iter().map(|v| down(v)).collect();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let outputs = outputs
         .iter()
