@@ -32,7 +32,6 @@ start = { Zw = -2.0, Z_Phi = -8.0 }
 /// Writes the record: 5 s quiet, a 50 s log sweep 0.1-12 Hz, 5 s quiet, at 100 Hz; w with
 /// white measurement noise of 0.02 m/s (uniform, from a fixed LCG, sd 0.02).
 fn write_record(dir: &Path) -> std::path::PathBuf {
-    let fs = 100.0;
     let sweep = Sweep {
         f0_hz: 0.1,
         f1_hz: 12.0,
@@ -41,26 +40,27 @@ fn write_record(dir: &Path) -> std::path::PathBuf {
         fade_s: 1.0,
         law: SweepLaw::Log,
     }
-    .sample(fs)
+    .sample(FS_HZ)
     .expect("valid sweep");
     let mut u = vec![0.0; 500];
     u.extend(sweep);
     u.extend(vec![0.0; 500]);
+    write_csv(&dir.join("run.csv"), ZW, &u)
+}
+
+const FS_HZ: f64 = 100.0;
+
+/// Simulates `w' = zw w + Z_Phi Phi` under `u` at [`FS_HZ`], adds the noise of
+/// [`write_record`] and writes `t_s,Phi,w` to `path`.
+fn write_csv(path: &Path, zw: f64, u: &[f64]) -> std::path::PathBuf {
     let model = StateSpace::new(
-        faer::mat![[ZW]],
+        faer::mat![[zw]],
         faer::mat![[ZPHI]],
         vec!["w".into()],
         vec!["Phi".into()],
     )
     .expect("valid");
-    let y = simulate(
-        &model,
-        std::slice::from_ref(&u),
-        1.0 / fs,
-        Hold::Linear,
-        &[],
-    )
-    .expect("sim");
+    let y = simulate(&model, &[u.to_vec()], 1.0 / FS_HZ, Hold::Linear, &[]).expect("sim");
     let mut s: u64 = 17;
     let mut csv = String::from("t_s,Phi,w\n");
     for (k, (ui, yi)) in u.iter().zip(&y[0]).enumerate() {
@@ -68,11 +68,10 @@ fn write_record(dir: &Path) -> std::path::PathBuf {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         let e = ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02 * 12f64.sqrt();
-        csv += &format!("{},{},{}\n", k as f64 / fs, ui, yi + e);
+        csv += &format!("{},{},{}\n", k as f64 / FS_HZ, ui, yi + e);
     }
-    let path = dir.join("run.csv");
-    std::fs::write(&path, csv).expect("temp dir is writable");
-    path
+    std::fs::write(path, csv).expect("temp dir is writable");
+    path.to_path_buf()
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -177,4 +176,52 @@ fn bad_input_names_the_problem() {
             "case {i}: {err}"
         );
     }
+}
+
+/// Time-domain verification on doublets the model was not identified from: against the
+/// same system the residual is the measurement noise alone (sd 0.02 m/s against a
+/// response of about 0.25 m/s RMS, so Theil near 0.02 / (2 x 0.25) = 0.04); against a
+/// system with three times the heave damping (a third of the gain) it is most of the
+/// response (Theil about 0.67 / 1.33 = 0.5), and the table says so.
+#[test]
+fn verification_separates_right_and_wrong_models() {
+    let dir = tmp("verify");
+    let data = write_record(&dir);
+    let structure = dir.join("s.toml");
+    std::fs::write(&structure, STRUCTURE).expect("write");
+    // A 0.1 rad doublet of 1 s pulses from 1 s, in a 6 s record.
+    let u =
+        haltere_sysid::signal::multistep(haltere_sysid::signal::DOUBLET, 0.1, 1.0, 1.0, 6.0, FS_HZ)
+            .expect("valid doublet");
+    let run = |zw: f64, name: &str| {
+        let record = write_csv(&dir.join(name), zw, &u);
+        let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
+            .args(["identify", "--data"])
+            .arg(&data)
+            .arg("--structure")
+            .arg(&structure)
+            .arg("--verify")
+            .arg(&record)
+            .args(if name == "right.csv" {
+                vec!["--json"]
+            } else {
+                vec![]
+            })
+            .output()
+            .expect("run haltere");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let right: serde_json::Value = serde_json::from_str(&run(ZW, "right.csv")).expect("JSON");
+    let theil = right["verification"]["outputs"]["w"]["theil"]
+        .as_f64()
+        .expect("theil");
+    assert!(theil < 0.1, "Theil {theil}");
+    assert!(right["verification"]["j_rms"].as_f64().expect("J_rms") < 0.03);
+    let wrong = run(3.0 * ZW, "wrong.csv");
+    assert!(wrong.contains("Theil coefficient past 0.3"), "{wrong}");
 }

@@ -8,6 +8,7 @@ use haltere_sysid::frf::Frf;
 use haltere_sysid::identify::{self, Record, Settings};
 use haltere_sysid::signal::decimate;
 use haltere_sysid::structure::{Structure, StructureFile};
+use haltere_sysid::verify;
 use num_complex::Complex64;
 
 use crate::output::write_new_file;
@@ -31,6 +32,11 @@ pub struct Args {
     /// Drop parameters past the guideline (CR > 20 %, insensitivity > 10 %) and refit.
     #[arg(long)]
     pub reduce: bool,
+    /// Verify the identified model in the time domain against a second record (same
+    /// columns; e.g. doublets it was not identified from): bias, RMS error and Theil
+    /// inequality coefficient per output, and the time-domain cost.
+    #[arg(long, value_name = "CSV")]
+    pub verify: Option<PathBuf>,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -116,6 +122,7 @@ struct Outcome {
     fit: FitResult,
     dropped: Vec<String>,
     settings: Settings,
+    verification: Option<verify::Verification>,
 }
 
 fn run_chain(args: &Args) -> Result<Outcome> {
@@ -127,23 +134,9 @@ fn run_chain(args: &Args) -> Result<Outcome> {
     let mut names: Vec<&str> = vec![file.data.time.as_str()];
     names.extend(structure.inputs.iter().map(String::as_str));
     names.extend(structure.outputs.iter().map(String::as_str));
-    let mut cols = read_columns(&args.data, &names)?;
-    let t = cols.remove(0);
-    let mut fs = sample_rate(&t)?;
-    if let Some(factor) = file.data.decimate.filter(|&f| f > 1) {
-        cols = cols
-            .iter()
-            .map(|c| decimate(c, factor))
-            .collect::<Result<_, _>>()?;
-        fs /= factor as f64;
-    }
     let m = structure.inputs.len();
-    let outputs = cols.split_off(m);
-    let record = Record {
-        fs_hz: fs,
-        inputs: cols,
-        outputs,
-    };
+    let record = read_record(&args.data, &names, m, file.data.decimate)?;
+    let fs = record.fs_hz;
     let record_s = record.inputs[0].len() as f64 / fs;
     let mut settings = Settings::for_record(record_s, file.band.min_hz, file.band.max_hz);
     if let Some(w) = &file.windows {
@@ -178,13 +171,51 @@ fn run_chain(args: &Args) -> Result<Outcome> {
     } else {
         (fit::fit(&structure, &data)?, Vec::new())
     };
+    let verification = match &args.verify {
+        Some(path) => {
+            let rec = read_record(path, &names, m, file.data.decimate)?;
+            Some(
+                verify::verify(
+                    &fit.model,
+                    &fit.delays_s,
+                    &rec.inputs,
+                    &rec.outputs,
+                    1.0 / rec.fs_hz,
+                )
+                .with_context(|| format!("verifying against {}", path.display()))?,
+            )
+        }
+        None => None,
+    };
     Ok(Outcome {
+        verification,
         structure,
         frf,
         data,
         fit,
         dropped,
         settings,
+    })
+}
+
+/// Reads the time column and the input and output columns (in `names` order: time, the
+/// `m` inputs, the outputs), decimated by the structure's factor.
+fn read_record(path: &Path, names: &[&str], m: usize, factor: Option<usize>) -> Result<Record> {
+    let mut cols = read_columns(path, names)?;
+    let t = cols.remove(0);
+    let mut fs = sample_rate(&t).with_context(|| format!("{}", path.display()))?;
+    if let Some(factor) = factor.filter(|&f| f > 1) {
+        cols = cols
+            .iter()
+            .map(|c| decimate(c, factor))
+            .collect::<Result<_, _>>()?;
+        fs /= factor as f64;
+    }
+    let outputs = cols.split_off(m);
+    Ok(Record {
+        fs_hz: fs,
+        inputs: cols,
+        outputs,
     })
 }
 
@@ -216,7 +247,21 @@ pub fn run(args: &Args) -> Result<()> {
         for c in &fit.costs {
             cost.insert(tf_name(&out.structure, c.output, c.input), c.cost.into());
         }
-        let obj = serde_json::json!({ "parameters": params, "cost": cost, "dropped": out.dropped });
+        let mut obj =
+            serde_json::json!({ "parameters": params, "cost": cost, "dropped": out.dropped });
+        if let Some(v) = &out.verification {
+            let outputs: serde_json::Map<String, serde_json::Value> = v
+                .outputs
+                .iter()
+                .map(|o| {
+                    (
+                        o.name.clone(),
+                        serde_json::json!({ "bias": o.bias, "rms_error": o.rms_error, "theil": o.theil }),
+                    )
+                })
+                .collect();
+            obj["verification"] = serde_json::json!({ "j_rms": v.j_rms, "outputs": outputs });
+        }
         println!("{}", serde_json::to_string_pretty(&obj)?);
     } else {
         print!("{}", parameter_table(&out));
@@ -269,6 +314,19 @@ fn parameter_table(out: &Outcome) -> String {
         );
     }
     s += &format!("| average | {:.2} | |\n", fit.average_cost);
+    if let Some(v) = &out.verification {
+        s += "\n| verified output | bias | RMS error | Theil |\n| --- | ---: | ---: | ---: |\n";
+        for o in &v.outputs {
+            s += &format!(
+                "| {} | {:.4e} | {:.4e} | {:.3} |\n",
+                o.name, o.bias, o.rms_error, o.theil
+            );
+        }
+        s += &format!("| J_rms | {:.4e} | | |\n", v.j_rms);
+        if v.outputs.iter().any(|o| o.theil > 0.3) {
+            s += "\nTheil coefficient past 0.3 on some output: the model does not predict that record well\n";
+        }
+    }
     if !out.dropped.is_empty() {
         s += &format!("\ndropped (fixed at 0): {}\n", out.dropped.join(", "));
     } else if fit.parameters.iter().any(|p| p.flagged()) {
