@@ -115,17 +115,22 @@ pub fn responses(record: &Record, settings: &Settings) -> Result<Frf, SysidError
     frf::composite(&frfs, &settings.windows_s)
 }
 
-/// Selected points of every transfer function (and the pairs skipped for lack of
-/// coherence).
+/// Selected points of every transfer function the structure connects
+/// ([`Structure::connects`]), and the pairs skipped for lack of coherence.
 pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Vec<SysidError>) {
-    fit::select(
+    let (data, skipped) = fit::select(
         frf,
         settings.min_hz,
         settings.max_hz,
         settings.coherence_min,
         settings.points,
         (&s.outputs, &s.inputs),
-    )
+    );
+    let data = data
+        .into_iter()
+        .filter(|d| s.connects(d.output, d.input))
+        .collect();
+    (data, skipped)
 }
 
 /// Responses, selection and fit in one call.

@@ -266,6 +266,29 @@ impl Structure {
         self.delays.iter().map(|d| d.value(theta)).collect()
     }
 
+    /// Whether input `input` can reach output `output` at all: some chain of non-zero
+    /// (free or fixed non-zero) entries leads from a `B` entry of the input through `A`
+    /// to the output's state. Where none does, the model's response is identically zero
+    /// for every parameter value and there is nothing to fit (its measured response is
+    /// noise, and its cost would be infinite in decibels).
+    pub fn connects(&self, output: usize, input: usize) -> bool {
+        let n = self.states.len();
+        let nonzero = |e: &Entry| !matches!(e, Entry::Fixed(v) if *v == 0.0);
+        let mut reached: Vec<bool> = (0..n).map(|k| nonzero(&self.b[k][input])).collect();
+        let mut frontier: Vec<usize> = (0..n).filter(|&k| reached[k]).collect();
+        while let Some(j) = frontier.pop() {
+            for k in 0..n {
+                if !reached[k] && nonzero(&self.a[k][j]) {
+                    reached[k] = true;
+                    frontier.push(k);
+                }
+            }
+        }
+        self.output_states()
+            .get(output)
+            .is_some_and(|&state| reached[state])
+    }
+
     /// Index of each output in the state vector.
     pub fn output_states(&self) -> Vec<usize> {
         self.outputs
