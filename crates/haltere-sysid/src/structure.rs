@@ -277,9 +277,9 @@ impl Structure {
         let mut reached: Vec<bool> = (0..n).map(|k| nonzero(&self.b[k][input])).collect();
         let mut frontier: Vec<usize> = (0..n).filter(|&k| reached[k]).collect();
         while let Some(j) = frontier.pop() {
-            for k in 0..n {
-                if !reached[k] && nonzero(&self.a[k][j]) {
-                    reached[k] = true;
+            for (k, seen) in reached.iter_mut().enumerate() {
+                if !*seen && nonzero(&self.a[k][j]) {
+                    *seen = true;
                     frontier.push(k);
                 }
             }
