@@ -12,10 +12,10 @@ use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
 use haltere_flight::hold::{HoldBandwidths, HoldController};
 use haltere_flight::input::InputFile;
 use haltere_flight::linearize::{jacobians, trim_json};
+use haltere_flight::sim::from_vec;
 use haltere_flight::sim::{
-    DEFAULT_STEPS_PER_WINGBEAT, Limits, RunSpec, SimError, SimSettings, Simulator, to_vec,
+    DEFAULT_STEPS_PER_WINGBEAT, Limits, RunSpec, SimError, SimSettings, Simulator,
 };
-use haltere_flight::{body::BodyState, sim::from_vec};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::Vector3;
 
@@ -130,11 +130,7 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let sim = Simulator::new(&vehicle, settings)?;
     let v_trim = Vector3::new(trim.velocity_m_s[0], 0.0, trim.velocity_m_s[2]);
-    let x_trim = to_vec(&BodyState {
-        velocity_m_s: v_trim,
-        euler_rad: Vector3::new(0.0, trim.theta_rad, 0.0),
-        ..Default::default()
-    });
+    let x_trim = crate::studies::trim_state(&trim);
     let start = sim.mean_matched_start(&x_trim, &trim.inputs);
     let haltere_axes = axes(&args.haltere_axes)?;
     let haltere = (args.haltere == Switch::On)

@@ -16,9 +16,7 @@ use haltere_report::plot::{Mark, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
 use super::Params;
-use super::common::{
-    NEEDS_SYSID, eig, entry, model, not_yet, num, pole_map, pole_series, settings, strings, value,
-};
+use super::common::{eig, entry, model, num, pole_map, pole_series, settings, strings, value};
 
 /// Samples per stroke for the closed-form kinematic averages (fine enough that their
 /// quadrature error, O(1/n^2), is far below the 1 % comparisons).
@@ -135,9 +133,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     }
 
     // Numerical linearization, bare and closed with the haltere gain.
-    let (bare, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
-    let bare = bare.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
-    let on = super::common::dissertation_convention(haltere_on(&v, &bare)?)?;
+    let (lin, jac) = linearize(&avg, &t, StateSet::Longitudinal)?;
+    let bare = lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
+    let on_haltere_sense = haltere_on(&v, &bare)?;
+    let on = super::common::dissertation_convention(on_haltere_sense.clone())?;
     let bare = super::common::dissertation_convention(bare)?;
     r.notes.push(super::common::BETA_CONVENTION.into());
     let sec = "hover_longitudinal_haltere_on";
@@ -249,28 +248,18 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
 
     handling_qualities(doc, &on, &published, r)?;
 
-    for (name, why) in [
-        ("Zw", "insensitivity % of Table 3.5"),
-        ("Z_Phi", "bare-airframe identification (Fig 3.8-3.14)"),
-    ] {
-        let (theirs, _) = cr_entry(doc, sec, "table_3_5", name)?;
-        not_yet(
-            r,
-            &format!("identified/{name}"),
-            "Table 3.5",
-            "",
-            theirs,
-            &format!("{why}: {NEEDS_SYSID}"),
-        );
-    }
-    not_yet(
+    super::ch3id::run(
+        p,
+        doc,
         r,
-        "identified/heave_Z_Phi",
-        "Table 3.4",
-        "m/s^2/rad",
-        num(doc, "hover_heave", "identified_Z_Phi")?,
-        &format!("heave identification with coherence: {NEEDS_SYSID}"),
-    );
+        &super::ch3id::Context3 {
+            vehicle: &v,
+            trim: &t,
+            jac: &jac,
+            lin: &lin,
+            on: &on_haltere_sense,
+        },
+    )?;
     Ok(())
 }
 

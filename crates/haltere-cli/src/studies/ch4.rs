@@ -14,9 +14,7 @@ use num_complex::Complex64;
 
 use super::Params;
 use super::ch3::cr_entry;
-use super::common::{
-    NEEDS_SYSID, eig, entry, model, not_yet, num, pole_map, pole_series, poles, settings,
-};
+use super::common::{eig, entry, model, num, pole_map, pole_series, poles, settings};
 
 /// Table 4.2 (and 6.1) entries as `(name, row, column)` of the (v, p, phi, r) model.
 pub const TABLE_4_2: [(&str, &str, &str); 6] = [
@@ -145,21 +143,6 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             ],
         )?,
     );
-    not_yet(
-        r,
-        "identified/yaw_N_r",
-        "eq 4.13",
-        "1/s",
-        num(doc, sec, "yaw_N_r")?,
-        &format!("tethered yaw-only identification: {NEEDS_SYSID}"),
-    );
-    not_yet(
-        r,
-        "fct/N_r",
-        "sec 4.3 (Hedrick et al. 2009)",
-        "1/s",
-        num(doc, sec, "fct_model_N_r")?,
-        "the flapping counter-torque estimate is not implemented",
-    );
+    super::ch4id::run(p, doc, r, &v, &avg, &t)?;
     Ok(())
 }

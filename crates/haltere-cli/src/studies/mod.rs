@@ -7,12 +7,17 @@
 //! numbers it cannot reproduce yet, with the reason.
 
 mod ch3;
+mod ch3id;
 mod ch4;
+mod ch4id;
 mod ch5;
 mod ch6;
 mod ch7;
 mod ch8;
 mod common;
+mod ident;
+
+pub use ident::trim_state;
 
 use anyhow::{Context, Result, bail};
 use haltere_report::StudyResult;
@@ -82,6 +87,8 @@ pub struct Params {
     pub sweep_points: usize,
     /// Level-flight speeds, m/s.
     pub speeds_m_s: Vec<f64>,
+    /// Length of each identification sweep, s (see `studies::ident` for the choice).
+    pub sweep_s: f64,
 }
 
 impl Default for Params {
@@ -94,6 +101,7 @@ impl Default for Params {
             blade_elements: None,
             sweep_points: 41,
             speeds_m_s: vec![0.0, 1.0, 2.0],
+            sweep_s: 16.0,
         }
     }
 }

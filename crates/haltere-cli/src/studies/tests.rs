@@ -11,6 +11,9 @@ fn short(name: &str) -> StudyFile {
     s.parameters.sweep_points = 5;
     s.parameters.time_steps = Some(64);
     s.parameters.blade_elements = Some(8);
+    // 4 s sweeps (6 s records): the fitted band starts at 0.67 Hz (two periods of the 3 s
+    // longest window), still below the 0.9 Hz heave mode.
+    s.parameters.sweep_s = 4.0;
     s
 }
 
@@ -90,7 +93,93 @@ fn ch3_published_matrix_gives_the_printed_poles_and_every_table_entry_is_compare
         (zf + 2.0 * 9.81 / f0).abs() < 0.01 * zf.abs(),
         "{zf} vs {f0}"
     );
-    assert_eq!(r.figures.len(), 1);
+    for f in [
+        "poles",
+        "identified-poles",
+        "bode-q-phi_off-magnitude",
+        "verification-0-q",
+    ] {
+        assert!(
+            r.figures
+                .iter()
+                .any(|x| x.file == format!("ch3-hover-longitudinal-{f}.svg")),
+            "figure {f} missing"
+        );
+    }
+}
+
+/// Poles `identified/<which>/poles/<k>/{re,im}` of a study's numbers.
+fn identified_poles(r: &haltere_report::StudyResult, prefix: &str) -> Vec<num_complex::Complex64> {
+    (0..)
+        .map_while(|k| {
+            let re = r.numbers.get(&format!("{prefix}/poles/{k}/re"))?;
+            let im = r.numbers.get(&format!("{prefix}/poles/{k}/im"))?;
+            Some(num_complex::Complex64::new(*re, *im))
+        })
+        .collect()
+}
+
+/// The bare airframe identified from the within-stroke simulation must agree with our own
+/// stroke-averaged linearization of the same vehicle within three Cramer-Rao deviations
+/// plus the averaging bias, which is first order in |lambda| T (T the stroke period, lambda
+/// the fastest bare pole; Sanders, Verhulst & Murdock 2007, Thm 2.8.1, checked for this
+/// vehicle by the flight crate's Floquet test). The control derivatives and the speed
+/// stability derivative are well identified even on the short records; the pole structure
+/// (bare: an unstable oscillatory pair and two stable real poles; haltere on: all stable)
+/// must be the dissertation's (Fig 3.16-3.17).
+#[test]
+fn ch3_identified_bare_airframe_agrees_with_our_linearization() {
+    let r = run("ch3-hover-longitudinal");
+    let s = "ch3-hover-longitudinal";
+    let n = |k: &str| r.numbers[&format!("{s}/{k}")];
+    let f0 = n("trim/f_Hz");
+    let fastest = (0..4)
+        .map(|k| {
+            num_complex::Complex64::new(
+                n(&format!("poles/bare/{k}/re")),
+                n(&format!("poles/bare/{k}/im")),
+            )
+            .norm()
+        })
+        .fold(0.0, f64::max);
+    let bias = fastest / f0;
+    assert!(bias > 0.0 && bias < 0.2, "{bias}");
+    for name in ["Mu", "M_beta", "M_phioff", "Z_Phi"] {
+        let key = format!("identified/bare/{name}");
+        let (ours, lin, cr) = (
+            n(&key),
+            n(&format!("{key}/linearized")),
+            n(&format!("{key}/cr_percent")),
+        );
+        let sd = cr / 100.0 * ours.abs();
+        assert!(
+            (ours - lin).abs() <= 3.0 * sd + bias * lin.abs(),
+            "{name}: identified {ours} vs linearized {lin} (CR {cr} %, bias {bias})"
+        );
+        assert_eq!(ours.signum(), lin.signum(), "{name}");
+    }
+    let bare = haltere_report::PoleCounts::of(
+        &identified_poles(&r, &format!("{s}/identified/bare")),
+        1e-6,
+    );
+    assert_eq!(
+        (bare.stable_real, bare.unstable_complex),
+        (2, 2),
+        "{bare:?}"
+    );
+    let on = haltere_report::PoleCounts::of(
+        &identified_poles(&r, &format!("{s}/identified/haltere_on")),
+        1e-6,
+    );
+    assert_eq!((on.stable_real, on.stable_complex), (2, 2), "{on:?}");
+    // The identified haltere-on model predicts the doublet response of the nonlinear
+    // simulation it was not identified from: Theil's coefficient under 0.3 for the attitude
+    // (Jategaonkar 2006, sec 11.4: below 0.25-0.3 is a good model).
+    assert!(
+        n("verification/theil/theta") < 0.3,
+        "{}",
+        n("verification/theil/theta")
+    );
 }
 
 #[test]
@@ -100,7 +189,53 @@ fn ch4_published_decoupled_models_give_eq_4_16() {
         status_of(&r, "poles/published_decoupled_vs_printed"),
         Status::Matches
     );
-    assert_eq!(status_of(&r, "identified/yaw_N_r"), Status::NotReproduced);
+    assert_ne!(status_of(&r, "identified/yaw/Nr"), Status::NotReproduced);
+    assert_ne!(status_of(&r, "fct/N_r"), Status::NotReproduced);
+}
+
+/// The yaw-only model (eq 4.13) identified from the within-stroke simulation agrees with our
+/// stroke-averaged N_r and N_beta_d within three Cramer-Rao deviations plus 10 %. The yaw
+/// subsidence of our vehicle is faster than a stroke (|N_r| T ~ 1.3), beyond the
+/// small-|lambda T| regime where averaging theory bounds the bias (see the ch3 test), so
+/// the allowance is the 10 % the studies grant identified values without a printed
+/// uncertainty. The flapping counter-torque closed form (Hedrick et al. 2009) is an
+/// independent model of the same yaw damping: same sign, and within a factor of two of the
+/// blade-element value (it keeps only the drag asymmetry at one angle of attack). The
+/// coupled bare-airframe model keeps the pole structure of our linearized bare airframe:
+/// an unstable roll-sideslip oscillation and two stable subsidences (roll and yaw).
+#[test]
+fn ch4_identified_yaw_damping_agrees_with_our_linearization() {
+    let r = run("ch4-hover-lateral");
+    let s = "ch4-hover-lateral";
+    let n = |k: &str| r.numbers[&format!("{s}/{k}")];
+    let ours = |k: &str| {
+        r.comparisons
+            .iter()
+            .find(|c| c.key == format!("{s}/{k}"))
+            .and_then(|c| c.ours)
+            .unwrap_or_else(|| panic!("{k} not computed"))
+    };
+    for name in ["Nr", "N_beta_d"] {
+        let key = format!("identified/yaw/{name}");
+        let (id, lin, cr) = (
+            ours(&key),
+            n(&format!("{key}/linearized")),
+            n(&format!("{key}/cr_percent")),
+        );
+        assert!(
+            (id - lin).abs() <= 3.0 * cr / 100.0 * id.abs() + 0.10 * lin.abs(),
+            "{name}: identified {id} vs linearized {lin} (CR {cr} %)"
+        );
+    }
+    let fct = ours("fct/N_r");
+    let lin = n("identified/yaw/Nr/linearized");
+    assert!(
+        fct < 0.0 && (fct / lin) > 0.5 && (fct / lin) < 2.0,
+        "{fct} vs {lin}"
+    );
+    let poles = identified_poles(&r, &format!("{s}/identified/coupled"));
+    let c = haltere_report::PoleCounts::of(&poles, 1e-6);
+    assert_eq!((c.stable_real, c.unstable_complex), (2, 2), "{c:?}");
 }
 
 #[test]
