@@ -5,9 +5,7 @@
 //! against the nonlinear simulation (Fig 3.15), and pole maps of our identified models with
 //! Cramer-Rao clouds (Fig 3.16-3.17).
 
-use std::collections::BTreeMap;
-
-use anyhow::{Context, Result};
+use anyhow::Result;
 use haltere_flight::Vehicle;
 use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
 use haltere_flight::input::{Doublet, Excitation};
@@ -23,8 +21,8 @@ use super::Params;
 use super::ch3::{TABLE_3_5, cr_entry};
 use super::common::{eig, num, pole_map, pole_series, poles};
 use super::ident::{
-    Flight, Flown, Identified, SETTLE_S, bode, fly_sweeps, identify, input_col, pole_cloud,
-    record_bounds, series_inputs, settings, structure,
+    Flight, Identified, SETTLE_S, bode, fly_sweeps, identify, input_col, pole_cloud, record_bounds,
+    series_inputs, settings, structure,
 };
 
 /// Sweep amplitudes (channel units: Hz, rad), chosen so that the largest response of our
@@ -167,7 +165,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
         [("haltere_on", &on_start), ("bare", &bare_start)]
             .par_iter()
             .map(|(which, start)| {
-                let id = runs_of(&flown, &three).and_then(|runs| {
+                let id = flown.runs(&three).and_then(|runs| {
                     let s = structure(start, &outs, &free)?;
                     identify(&runs, &s, &set, &PAIRS, &[])
                 });
@@ -313,31 +311,13 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
     Ok(())
 }
 
-/// The runs of the named swept inputs.
-///
-/// # Errors
-/// Names a sweep that did not complete.
-pub fn runs_of<'a>(
-    flown: &'a BTreeMap<&'static str, Flown>,
-    names: &[&str],
-) -> Result<Vec<&'a Flown>> {
-    names
-        .iter()
-        .map(|n| {
-            flown
-                .get(*n)
-                .with_context(|| format!("the {n} sweep did not complete (see the notes)"))
-        })
-        .collect()
-}
-
 /// The heave models of Table 3.4 / sec 3.4.2: w with Phi and w with f.
 fn heave(
     doc: &toml::Table,
     r: &mut StudyResult,
     cx: &Context3<'_>,
     set: &haltere_sysid::identify::Settings,
-    flown: &BTreeMap<&'static str, Flown>,
+    flown: &super::ident::Sweeps,
 ) -> Result<()> {
     let sec = "hover_heave";
     let (_, cr_zw) = cr_entry(doc, "hover_longitudinal_haltere_on", "table_3_5", "Zw")?;
@@ -348,7 +328,7 @@ fn heave(
     ] {
         let start = series_inputs(cx.lin.subsystem(&["w"], &[input])?, "cmd");
         let free = [("Zw", "w", "w"), (control, "w", input)];
-        let id = runs_of(flown, &[input]).and_then(|runs| {
+        let id = flown.runs(&[input]).and_then(|runs| {
             let s = structure(&start, &["w"], &free)?;
             identify(&runs, &s, set, &[("w", input)], &[])
         });

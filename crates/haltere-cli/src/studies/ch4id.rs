@@ -20,10 +20,11 @@ use haltere_lti::StateSpace;
 use haltere_lti::feedback::{close_loop, gain_matrix};
 use haltere_report::plot::{Mark, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
+use num_complex::Complex64;
 
 use super::Params;
 use super::ch3::cr_entry;
-use super::ch3id::{dissertation_sign, runs_of};
+use super::ch3id::dissertation_sign;
 use super::ch4::TABLE_4_2;
 use super::common::{eig, num, pole_map, pole_series, poles};
 use super::ident::{
@@ -164,7 +165,7 @@ pub fn identify_lateral(
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
         let sub = cmd.subsystem(states, &names)?;
         let s = structure(&sub, states, free)?;
-        identify(&runs_of(&flown, sweeps)?, &s, &set, pairs, reducible)
+        identify(&flown.runs(sweeps)?, &s, &set, pairs, reducible)
     };
     let (yaw, (roll, coupled)) = rayon::join(
         || {
@@ -578,5 +579,152 @@ pub fn bode_figures(
             c,
         );
     }
+    Ok(())
+}
+
+/// The oscillatory pole (largest imaginary part) and the real pole nearest `yaw` of a set.
+fn osc_and_yaw(p: &[Complex64], yaw: f64) -> Option<(Complex64, f64)> {
+    let osc = p.iter().copied().max_by(|a, b| a.im.total_cmp(&b.im))?;
+    let y = p
+        .iter()
+        .filter(|z| z.im.abs() <= 1e-9 * z.norm())
+        .map(|z| z.re)
+        .min_by(|a, b| (a - yaw).abs().total_cmp(&(b - yaw).abs()))?;
+    Some((osc, y))
+}
+
+/// Chapter 6 (Table 6.1, Fig 6.4): the female vehicle's coupled lateral model identified
+/// like the male's, and the pole shift from male to female, both identified from our
+/// simulations (the male again here, so that both come from the same chain and settings).
+///
+/// # Errors
+/// Bad published entries, vehicle or linearization failures.
+pub fn female_vs_male(
+    p: &Params,
+    doc: &toml::Table,
+    r: &mut StudyResult,
+    female: &Vehicle,
+    favg: &Averager<'_>,
+    ft: &Trim,
+) -> Result<()> {
+    let male = Vehicle::load(&p.vehicle)?;
+    let mavg = Averager::new(&male, super::common::settings(p))?;
+    let mt = haltere_flight::trim::trim(
+        &mavg,
+        &haltere_flight::trim::TrimRequest::for_vehicle(&male, 0.0),
+    )?;
+    let (mut fnotes, mut mnotes) = (Vec::new(), Vec::new());
+    let (f, m) = rayon::join(
+        || identify_lateral(p, female, favg, ft, &mut fnotes),
+        || identify_lateral(p, &male, &mavg, &mt, &mut mnotes),
+    );
+    r.notes.extend(fnotes);
+    r.notes.extend(mnotes);
+    let (f, m) = (f?, m?);
+    let fsec = "hover_lateral_female";
+    let mut published = BTreeMap::new();
+    for (name, ..) in TABLE_4_2 {
+        let (v, cr) = cr_entry(doc, fsec, "table_6_1", name)?;
+        published.insert(
+            name,
+            (v, Tolerance::CramerRao { std_percent: cr }, "Table 6.1"),
+        );
+    }
+    let fpoles = poles(doc, fsec, "poles")?;
+    let mpoles = poles(doc, fsec, "male_poles")?;
+    let (fid, mid) = match (&f.coupled, &m.coupled) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => {
+            r.compare(Comparison::not_reproduced(
+                "identified/female_coupled/Lp",
+                "Table 6.1",
+                "",
+                published["Lp"].0,
+                format!("identification failed: {e:#}"),
+            ));
+            return Ok(());
+        }
+    };
+    report_model(
+        r,
+        "identified/female_coupled",
+        fid,
+        &f.start,
+        &coupled_free(),
+        &published,
+        &|name: &str| match name {
+            "L_Phi_d" => "Table 6.1's female L_Phi_d (-341) is 36 times below the male's; ours \
+                          scales with our female wing and inertia like the male's"
+                .to_string(),
+            _ => lateral_reason(name),
+        },
+    )?;
+    let fe = eig(&fid.fit.model)?;
+    let me = eig(&mid.fit.model)?;
+    for (k, z) in fe.iter().enumerate() {
+        r.number(&format!("identified/female_coupled/poles/{k}/re"), z.re);
+        r.number(&format!("identified/female_coupled/poles/{k}/im"), z.im);
+    }
+    r.compare_poles(
+        PoleComparison::new("poles/identified_female", "Fig 6.4", &fe, &fpoles, 0.10).because(
+            "our bare airframe (identified from the wings' total input) against the published \
+             haltere-on female model",
+        ),
+    );
+    let nr = |id: &Identified| id.param("Nr").map_or(-1.0, |q| q.value);
+    if let (Some((fo, fy)), Some((mo, my)), Some((po_f, py_f)), Some((po_m, py_m))) = (
+        osc_and_yaw(&fe, nr(fid)),
+        osc_and_yaw(&me, nr(mid)),
+        osc_and_yaw(&fpoles, num(doc, fsec, "table_6_1.Nr").unwrap_or(-70.55)),
+        osc_and_yaw(&mpoles, -73.0),
+    ) {
+        for (key, ours, theirs, why) in [
+            (
+                "shift/oscillatory_re",
+                fo.re - mo.re,
+                po_f.re - po_m.re,
+                "our roll-sideslip oscillation is the bare airframe's (unstable); the published \
+                 one has the haltere roll loop",
+            ),
+            (
+                "shift/oscillatory_im",
+                fo.im - mo.im,
+                po_f.im - po_m.im,
+                "the oscillation frequency follows Lv and the roll inertia of our vehicle files",
+            ),
+            (
+                "shift/yaw",
+                fy - my,
+                py_f - py_m,
+                "our yaw subsidence is the blade-element yaw damping, about 4 times the published",
+            ),
+        ] {
+            r.compare(
+                Comparison::new(
+                    key,
+                    "Fig 6.4, Table 6.1",
+                    "1/s",
+                    ours,
+                    theirs,
+                    Tolerance::Relative { rel: 0.2, abs: 0.2 },
+                )
+                .because(why),
+            );
+        }
+    }
+    r.figure(
+        "identified-female-poles",
+        "Fig 6.4 style: lateral poles of the female and male models identified from our \
+         simulations, and the published ones.",
+        pole_map(
+            "Identified female against male lateral poles",
+            vec![
+                pole_series("female, identified", &fe, Mark::Cross),
+                pole_series("male, identified", &me, Mark::Circle),
+                pole_series("female, published", &fpoles, Mark::Dot),
+                pole_series("male, published", &mpoles, Mark::Dot),
+            ],
+        )?,
+    );
     Ok(())
 }

@@ -145,5 +145,6 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             ],
         )?,
     );
+    super::ch4id::female_vs_male(p, doc, r, &female, &favg, &ft)?;
     Ok(())
 }

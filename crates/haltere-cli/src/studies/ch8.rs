@@ -13,7 +13,7 @@ use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
 use super::Params;
 use super::common::{
-    NEEDS_SYSID, eig, entry, model, not_yet, num, nums, pole_map, pole_series, poles, settings,
+    eig, entry, model, not_yet, num, nums, pole_map, pole_series, poles, settings,
 };
 
 /// Table 8.1's entries as `(name, row, column)`.
@@ -175,13 +175,15 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("drawing {key}: {e}"))?,
         );
     }
+    super::ch8id::run(p, doc, r, &v, &avg, &t, &TABLE_8_1)?;
     not_yet(
         r,
         "roll_to_yaw_ratio/u_d_minus6deg",
         "Fig 8.8",
         "",
         num(doc, lsec, "roll_to_yaw_ratio.u_d_minus6deg")?,
-        &format!("induced yaw in simulated roll manoeuvres: {NEEDS_SYSID}"),
+        "not implemented yet: needs roll manoeuvres simulated from 2 m/s trims at u_d = -6 to \
+         +6 deg and the induced yaw rate measured against the roll rate",
     );
     Ok(())
 }

@@ -9,10 +9,6 @@ use num_complex::Complex64;
 
 use super::Params;
 
-/// Why identification results are not reproduced yet.
-pub const NEEDS_SYSID: &str = "needs frequency-domain identification from simulated sweeps: \
-     haltere simulate and haltere identify exist, but no study runs them yet";
-
 fn section<'a>(doc: &'a toml::Table, sec: &str) -> Result<&'a toml::Table> {
     doc.get(sec)
         .and_then(toml::Value::as_table)

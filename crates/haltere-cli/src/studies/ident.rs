@@ -267,16 +267,44 @@ impl Flight<'_> {
     }
 }
 
+/// The runs of a set of sweeps by channel name, and why the others did not complete.
+#[derive(Debug, Default)]
+pub struct Sweeps {
+    /// Completed runs.
+    pub flown: BTreeMap<&'static str, Flown>,
+    /// Runs that diverged or failed, with the reason (time, state, limit).
+    pub failed: BTreeMap<&'static str, String>,
+}
+
+impl Sweeps {
+    /// The runs of the named swept inputs.
+    ///
+    /// # Errors
+    /// Names a sweep that did not complete, with its reason.
+    pub fn runs(&self, names: &[&str]) -> Result<Vec<&Flown>> {
+        names
+            .iter()
+            .map(|n| match self.flown.get(*n) {
+                Some(f) => Ok(f),
+                None => Err(anyhow!(
+                    "the {n} sweep did not complete: {}",
+                    self.failed.get(*n).map_or("not flown", String::as_str)
+                )),
+            })
+            .collect()
+    }
+}
+
 /// Flies one sweep per `(channel, amplitude)` in parallel over `band_hz` for `sweep_s` (then
-/// [`SETTLE_S`] of settling) and returns the completed runs by channel name; a run that
-/// diverges is left out and its reason (time, state, limit) pushed to `notes`.
+/// [`SETTLE_S`] of settling); a run that diverges is kept in [`Sweeps::failed`] with its
+/// reason (time, state, limit), which is also pushed to `notes`.
 pub fn fly_sweeps(
     flight: &Flight<'_>,
     amplitudes: &[(Input, f64)],
     band_hz: (f64, f64),
     sweep_s: f64,
     notes: &mut Vec<String>,
-) -> BTreeMap<&'static str, Flown> {
+) -> Sweeps {
     let duration = sweep_s + SETTLE_S;
     let fs = flight.record_hz();
     let runs: Vec<(Input, Result<Flown>)> = amplitudes
@@ -286,20 +314,23 @@ pub fn fly_sweeps(
             (c, e.and_then(|e| flight.fly(&[e], duration)))
         })
         .collect();
-    let mut flown = BTreeMap::new();
+    let mut out = Sweeps::default();
     for (c, run) in runs {
         match run {
             Ok(f) => {
-                flown.insert(c.name(), f);
+                out.flown.insert(c.name(), f);
             }
-            Err(e) => notes.push(format!(
-                "{} {} sweep: {e:#}",
-                flight.vehicle.name(),
-                c.name()
-            )),
+            Err(e) => {
+                notes.push(format!(
+                    "{} {} sweep: {e:#}",
+                    flight.vehicle.name(),
+                    c.name()
+                ));
+                out.failed.insert(c.name(), format!("{e:#}"));
+            }
         }
     }
-    flown
+    out
 }
 
 /// Records a parameter's Cramer-Rao and insensitivity percentages and our linearized value

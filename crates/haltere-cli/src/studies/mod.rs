@@ -14,6 +14,7 @@ mod ch5;
 mod ch6;
 mod ch7;
 mod ch8;
+mod ch8id;
 mod common;
 mod ident;
 

@@ -285,6 +285,35 @@ fn ch6_gain_factors_order_and_sign() {
     status_of(&r, "female_lateral/Yv");
 }
 
+/// The female's coupled lateral model identified from her own simulation: her yaw damping
+/// agrees with her stroke-averaged N_r within three Cramer-Rao deviations plus 10 % (the
+/// allowance of the ch4 test, for the same reason), and her identified bare airframe has
+/// the pole structure of the male's (an unstable roll-sideslip pair and two stable
+/// subsidences), as the published female and male models share theirs (Fig 6.4).
+#[test]
+fn ch6_female_identification_agrees_with_her_linearization() {
+    let r = run("ch6-feedback");
+    let s = "ch6-feedback";
+    let key = "identified/female_coupled/Nr";
+    let id = r
+        .comparisons
+        .iter()
+        .find(|c| c.key == format!("{s}/{key}"))
+        .and_then(|c| c.ours)
+        .expect("female Nr identified");
+    let lin = r.numbers[&format!("{s}/{key}/linearized")];
+    let cr = r.numbers[&format!("{s}/{key}/cr_percent")];
+    assert!(
+        (id - lin).abs() <= 3.0 * cr / 100.0 * id.abs() + 0.10 * lin.abs(),
+        "{id} vs {lin} (CR {cr} %)"
+    );
+    let c = haltere_report::PoleCounts::of(
+        &identified_poles(&r, &format!("{s}/identified/female_coupled")),
+        1e-6,
+    );
+    assert_eq!((c.stable_real, c.unstable_complex), (2, 2), "{c:?}");
+}
+
 #[test]
 fn ch7_u1_from_published_matrices_matches_table_7_1() {
     let r = run("ch7-reachability");
@@ -315,7 +344,7 @@ fn ch8_runs_at_the_chosen_speeds() {
     assert_eq!(
         r.comparisons
             .iter()
-            .filter(|c| c.key.contains("/lateral/"))
+            .filter(|c| c.key.starts_with("ch8-forward/lateral/"))
             .count(),
         4
     );
