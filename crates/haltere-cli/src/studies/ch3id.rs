@@ -126,6 +126,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
             HaltereAxes::ALL,
         )),
         hold: unstable,
+        bandwidths: Default::default(),
     };
     r.notes.push(format!(
         "Identification from simulated sweeps: one log sweep of {:.0} s ({:.1}-{:.0} Hz) per \

@@ -133,6 +133,7 @@ pub fn identify_lateral(
             HaltereAxes::ALL,
         )),
         hold: unstable,
+        bandwidths: Default::default(),
     };
     notes.push(format!(
         "{}: lateral sweeps of {:.0} s ({:.1}-{:.0} Hz) with the haltere pitch loop and a roll \

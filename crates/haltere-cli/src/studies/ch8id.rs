@@ -8,6 +8,7 @@ use anyhow::Result;
 use haltere_flight::Vehicle;
 use haltere_flight::average::Averager;
 use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
+use haltere_flight::hold::HoldBandwidths;
 use haltere_flight::kinematics::Input;
 use haltere_flight::linearize::{StateSet, linearize};
 use haltere_flight::trim::{Trim, TrimRequest, trim};
@@ -21,6 +22,15 @@ use super::ch4id::report_model;
 use super::common::{num, nums, pole_map, pole_series, poles};
 use super::ident::{
     Flight, SETTLE_S, fly_sweeps, identify, pole_cloud, series_inputs, settings, structure,
+};
+
+/// The stabilising controller of the forward-flight sweeps: the hold loops at higher
+/// bandwidths than in hover (the dissertation closes a stabilising controller, eq 8.1).
+const HOLD: HoldBandwidths = HoldBandwidths {
+    heave_rad_s: 6.0,
+    attitude_rad_s: 25.0,
+    position_rad_s: 1.0,
+    zeta: 0.7,
 };
 
 /// Identified values without a printed uncertainty: a stated 10 % (as the rest of ch 8).
@@ -41,6 +51,20 @@ const LAT_AMPLITUDES: [(Input, f64); 2] = [(Input::PhiD, 0.0002), (Input::BetaD,
 /// Swept band and fitted upper edge, Hz (forward flight: the dissertation's Fig 8.3 band).
 const SWEEP_HZ: (f64, f64) = (0.2, 35.0);
 const FIT_MAX_HZ: f64 = 30.0;
+
+/// The fit quality in words: the average CIFER cost against the guideline of 100 (Tischler
+/// and Remple 2012, sec 11.5).
+fn cost_note(j: f64) -> String {
+    if j <= 100.0 {
+        format!("average fit cost J = {j:.0}")
+    } else {
+        format!(
+            "average fit cost J = {j:.0}, past the guideline of 100: the 4-state structure does \
+             not describe these responses under the stiff stabilising loop, so the value is \
+             indicative"
+        )
+    }
+}
 
 /// Runs the chapter 8 identifications.
 ///
@@ -66,6 +90,7 @@ pub fn run(
         jac: &jac,
         haltere: Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL)),
         hold: true,
+        bandwidths: HOLD,
     };
     r.notes.push(format!(
         "Forward-flight identification: {:.0} s log sweeps ({:.1}-{:.0} Hz), {SETTLE_S:.0} s \
@@ -208,6 +233,7 @@ fn lateral_over_speed(
                     jac: &jac,
                     haltere: Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL)),
                     hold: true,
+                    bandwidths: HOLD,
                 };
                 let flown = fly_sweeps(&flight, &LAT_AMPLITUDES, SWEEP_HZ, p.sweep_s, &mut notes);
                 let set = settings(p.sweep_s + SETTLE_S, SWEEP_HZ.0, FIT_MAX_HZ);
@@ -252,10 +278,11 @@ fn lateral_over_speed(
                             theirs,
                             Tolerance::rel(IDENTIFIED_REL),
                         )
-                        .because(
+                        .because(format!(
                             "identified bare airframe of our Calliphora file, whose wing and \
-                             inertia the dissertation only partly states",
-                        ),
+                             inertia the dissertation only partly states; {}",
+                            cost_note(id.fit.average_cost)
+                        )),
                     );
                 }
                 Err(e) => r.compare(Comparison::not_reproduced(

@@ -82,6 +82,8 @@ pub struct Flight<'a> {
     pub haltere: Option<HaltereFeedback>,
     /// Whether the hold controller is closed.
     pub hold: bool,
+    /// Its loop bandwidths.
+    pub bandwidths: HoldBandwidths,
 }
 
 /// A resampled run.
@@ -166,15 +168,9 @@ impl Flight<'_> {
         let v_trim = Vector3::new(trim.velocity_m_s[0], 0.0, trim.velocity_m_s[2]);
         let x_trim = trim_state(trim);
         let start = sim.mean_matched_start(&x_trim, &trim.inputs);
-        let hold = self.hold.then(|| {
-            HoldController::design(
-                self.vehicle,
-                trim,
-                self.jac,
-                HoldBandwidths::default(),
-                &start,
-            )
-        });
+        let hold = self
+            .hold
+            .then(|| HoldController::design(self.vehicle, trim, self.jac, self.bandwidths, &start));
         let rec = sim
             .run(
                 RunSpec {

@@ -348,6 +348,17 @@ fn ch8_runs_at_the_chosen_speeds() {
             .count(),
         4
     );
+    // The flights under the stabilising controller complete, and the identified roll control
+    // derivative has our linearization's sign (a positive Phi_d rolls left on both sides).
+    let key = "ch8-forward/identified/lateral/roll_control_L_Phi_d/0_m_s";
+    let c = r
+        .comparisons
+        .iter()
+        .find(|c| c.key == key)
+        .expect("identified L_Phi_d compared");
+    let ours = c.ours.unwrap_or_else(|| panic!("{key}: {:?}", c.reason));
+    let lin = r.numbers[&format!("{key}/linearized")];
+    assert_eq!(ours.signum(), lin.signum(), "{ours} vs {lin}");
 }
 
 #[test]
