@@ -78,13 +78,15 @@ pub fn dissertation_sign(col: &str) -> f64 {
 /// Why an identified Table 3.5 entry of ours differs from the published one.
 fn reason(name: &str) -> &'static str {
     match name {
-        "Mu" | "Xu" => {
-            "identified from our vehicle's simulation: its speed and pitch-rate derivatives \
-             follow our vehicle file (trim f0 = 251 Hz, not the dissertation's partly stated \
-             parameters)"
+        "Mu" | "Mq" | "M_phioff" | "M_beta" => {
+            "our flown haltere loop acts one stroke late through a 40 Hz low-pass, near its \
+             15 Hz crossover; a 4-state model with a static gain absorbs that lag into a pitch \
+             row about twice ours (the bare-airframe fit recovers our linearization), and our \
+             M_phioff is 3.4 times the dissertation's"
         }
-        "Mq" | "M_phioff" | "M_beta" => {
-            "our stroke-offset arm and haltere gain differ from the dissertation's vehicle"
+        "Xu" => {
+            "our surge damping follows our vehicle file (trim f0 = 251 Hz), not the \
+                 dissertation's partly stated parameters"
         }
         "Zw" | "Z_Phi" => "heave derivatives scale with our trimmed f0 and Phi0 (eq 3.26)",
         "X_beta" => "our X_beta is the lift tilt (|X_beta| = g); the published one is about 2 g",

@@ -287,6 +287,10 @@ pub fn lateral_reason(name: &str) -> String {
         "Lp" => "ours is the bare airframe's roll damping (identified from the wings' total \
                  input); the published value includes the haltere roll loop"
             .into(),
+        "Lv" => "the within-stroke simulation's sideslip-to-roll derivative comes out a quarter \
+                 of our stroke-averaged one (the lateral modes are where averaging is least \
+                 accurate; see haltere floquet), and the published vehicle's is larger still"
+            .into(),
         "Lr" | "Nv" | "Np" => "our vehicle is left-right symmetric and hovers level, so the \
                                cross couplings are nearly zero; the published ones come from \
                                its identified coupled model"
