@@ -492,8 +492,9 @@ pub fn run(
                     0.10,
                 )
                 .because(
-                    "identified from our vehicle's simulation: its yaw damping is stronger \
-                         and its roll loop an estimate",
+                    "ours is the bare airframe (identified from the wings' total input), with \
+                     the unstable roll-sideslip oscillation of our linearization; the \
+                     published model includes the haltere roll loop, which makes it stable",
                 ),
             );
             r.figure(
