@@ -12,9 +12,7 @@ use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
 use super::Params;
-use super::common::{
-    eig, entry, model, not_yet, num, nums, pole_map, pole_series, poles, settings,
-};
+use super::common::{eig, entry, model, num, nums, pole_map, pole_series, poles, settings};
 
 /// Table 8.1's entries as `(name, row, column)`.
 const TABLE_8_1: [(&str, &str, &str); 15] = [
@@ -176,14 +174,5 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         );
     }
     super::ch8id::run(p, doc, r, &v, &avg, &t, &TABLE_8_1)?;
-    not_yet(
-        r,
-        "roll_to_yaw_ratio/u_d_minus6deg",
-        "Fig 8.8",
-        "",
-        num(doc, lsec, "roll_to_yaw_ratio.u_d_minus6deg")?,
-        "not implemented yet: needs roll manoeuvres simulated from 2 m/s trims at u_d = -6 to \
-         +6 deg and the induced yaw rate measured against the roll rate",
-    );
     Ok(())
 }

@@ -177,7 +177,124 @@ pub fn run(
         )),
     }
 
-    lateral_over_speed(p, doc, r, v, avg)
+    lateral_over_speed(p, doc, r, v, avg)?;
+    roll_to_yaw(p, doc, r, v)
+}
+
+/// Fig 8.8: the yaw rate induced by a roll doublet, as a fraction of the roll rate, at
+/// 2 m/s over the pitch asymmetry u_d. For each u_d the vehicle is re-trimmed with that
+/// asymmetry, a differential-amplitude doublet is flown through the within-stroke simulator
+/// (haltere pitch loop only: the hold loop's heading channel would cancel the induced yaw),
+/// and the ratio is the peak |r| over the peak |p| in the 0.3 s after it, before the slow
+/// longitudinal instability of the open loop grows.
+fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) -> Result<()> {
+    let lsec = "forward_lateral";
+    let speed = 2.0;
+    let u_d_deg = [-6.0, -3.0, 0.0, 3.0, 6.0];
+    let ratios: Vec<(f64, Result<f64>)> = u_d_deg
+        .par_iter()
+        .map(|&ud| {
+            let ratio = (|| {
+                let mut vu = v.clone();
+                vu.spec.kinematics.pitch_asymmetry_deg = ud;
+                let avg = Averager::new(&vu, super::common::settings(p))?;
+                let t = trim(&avg, &TrimRequest::for_vehicle(&vu, speed))?;
+                let jac = haltere_flight::linearize::jacobians(&avg, &t)?;
+                let flight = Flight {
+                    vehicle: &vu,
+                    trim: &t,
+                    jac: &jac,
+                    haltere: Some(HaltereFeedback::new(&vu.spec.haltere, HaltereAxes::ALL)),
+                    hold: false,
+                    bandwidths: HOLD,
+                };
+                let doublet = haltere_flight::input::Excitation {
+                    channel: Input::PhiD,
+                    signal: Box::new(haltere_flight::input::Doublet {
+                        amplitude: LAT_AMPLITUDES[0].1,
+                        start_s: 0.02,
+                        width_s: 0.03,
+                    }),
+                };
+                let run = flight.fly(&[doublet], 0.3)?;
+                let peak = |name: &str| -> Result<f64> {
+                    Ok(run.get(name)?.iter().fold(0.0f64, |a, x| a.max(x.abs())))
+                };
+                Ok(peak("r")? / peak("p")?)
+            })();
+            (ud, ratio)
+        })
+        .collect();
+    let mut curve = Vec::new();
+    for (ud, ratio) in &ratios {
+        match ratio {
+            Ok(x) => {
+                r.number(&format!("roll_to_yaw_ratio/ours/u_d_{ud}deg"), *x);
+                curve.push((*ud, *x));
+            }
+            Err(e) => r.notes.push(format!("Fig 8.8 at u_d = {ud} deg: {e:#}")),
+        }
+    }
+    let (lo, hi) = curve
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, x)| {
+            (a.min(*x), b.max(*x))
+        });
+    let spread_note = format!(
+        "peak induced yaw over peak roll rate after a roll doublet on our Calliphora file: ours \
+         stays between {lo:.2} and {hi:.2} over u_d = -6 to +6 deg, because in our model the \
+         induced yaw comes mostly from the differential amplitude's direct yaw moment (N_Phi_d \
+         about half of L_Phi_d in our 2 m/s linearization), which u_d barely changes; the \
+         dissertation's falls to about 1/500 at u_d = +6 deg"
+    );
+    let mut published = Vec::new();
+    for (key, ud) in [("u_d_plus6deg", 6.0), ("u_d_minus6deg", -6.0)] {
+        let theirs = num(doc, lsec, &format!("roll_to_yaw_ratio.{key}"))?;
+        published.push((ud, theirs));
+        let ckey = format!("roll_to_yaw_ratio/{key}");
+        match ratios.iter().find(|(u, _)| *u == ud).map(|(_, x)| x) {
+            Some(Ok(x)) => r.compare(
+                Comparison::new(
+                    &ckey,
+                    "Fig 8.8",
+                    "",
+                    *x,
+                    theirs,
+                    // Read off a figure as "about 1/500" and "about 1/3": a factor of 1.5.
+                    Tolerance::rel(0.5),
+                )
+                .because(spread_note.clone()),
+            ),
+            Some(Err(e)) => r.compare(Comparison::not_reproduced(
+                &ckey,
+                "Fig 8.8",
+                "",
+                theirs,
+                format!("{e:#}"),
+            )),
+            None => {}
+        }
+    }
+    r.figure(
+        "roll-to-yaw",
+        "Fig 8.8 style: yaw rate induced by a roll doublet as a fraction of the roll rate at \
+         2 m/s, over the pitch asymmetry u_d (ours from the within-stroke simulation, re-trimmed \
+         at each u_d).",
+        haltere_report::plot::Plot::new(
+            "Roll-to-yaw coupling, 2 m/s",
+            "u_d (deg)",
+            "|r|max / |p|max",
+        )
+        .with(Series::new("ours", curve, Mark::Line))
+        .with(Series::new(
+            "published (Fig 8.8, read off)",
+            published,
+            Mark::Cross,
+        ))
+        .to_svg(480, 320)
+        .map_err(|e| anyhow::anyhow!("drawing Fig 8.8: {e}"))?,
+    );
+    Ok(())
 }
 
 /// The free entries of the forward-flight lateral model: every coupling of the 4-state

@@ -4,7 +4,6 @@ use anyhow::{Context, Result, anyhow};
 use haltere_flight::average::AverageSettings;
 use haltere_lti::StateSpace;
 use haltere_report::plot::{Mark, Plot, Series};
-use haltere_report::{Comparison, StudyResult};
 use num_complex::Complex64;
 
 use super::Params;
@@ -136,11 +135,6 @@ pub fn pole_map(title: &str, series: Vec<Series>) -> Result<String> {
 /// A pole series.
 pub fn pole_series(label: &str, p: &[Complex64], mark: Mark) -> Series {
     Series::new(label, pts(p), mark)
-}
-
-/// Records a published number not reproduced yet.
-pub fn not_yet(r: &mut StudyResult, key: &str, source: &str, unit: &str, theirs: f64, why: &str) {
-    r.compare(Comparison::not_reproduced(key, source, unit, theirs, why));
 }
 
 /// The note every study that compares stroke-plane derivatives carries.

@@ -359,6 +359,11 @@ fn ch8_runs_at_the_chosen_speeds() {
     let ours = c.ours.unwrap_or_else(|| panic!("{key}: {:?}", c.reason));
     let lin = r.numbers[&format!("{key}/linearized")];
     assert_eq!(ours.signum(), lin.signum(), "{ours} vs {lin}");
+    // Fig 8.8: a differential-amplitude doublet rolls more than it yaws at every u_d.
+    for ud in [-6, -3, 0, 3, 6] {
+        let x = r.numbers[&format!("ch8-forward/roll_to_yaw_ratio/ours/u_d_{ud}deg")];
+        assert!(x > 0.0 && x < 1.0, "u_d = {ud} deg: {x}");
+    }
 }
 
 #[test]
