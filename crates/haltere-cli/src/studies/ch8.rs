@@ -12,9 +12,7 @@ use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
 use super::Params;
-use super::common::{
-    NEEDS_SYSID, eig, entry, model, not_yet, num, nums, pole_map, pole_series, poles, settings,
-};
+use super::common::{eig, entry, model, num, nums, pole_map, pole_series, poles, settings};
 
 /// Table 8.1's entries as `(name, row, column)`.
 const TABLE_8_1: [(&str, &str, &str); 15] = [
@@ -175,13 +173,6 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("drawing {key}: {e}"))?,
         );
     }
-    not_yet(
-        r,
-        "roll_to_yaw_ratio/u_d_minus6deg",
-        "Fig 8.8",
-        "",
-        num(doc, lsec, "roll_to_yaw_ratio.u_d_minus6deg")?,
-        &format!("induced yaw in simulated roll manoeuvres: {NEEDS_SYSID}"),
-    );
+    super::ch8id::run(p, doc, r, &v, &avg, &t, &TABLE_8_1)?;
     Ok(())
 }

@@ -4,14 +4,9 @@ use anyhow::{Context, Result, anyhow};
 use haltere_flight::average::AverageSettings;
 use haltere_lti::StateSpace;
 use haltere_report::plot::{Mark, Plot, Series};
-use haltere_report::{Comparison, StudyResult};
 use num_complex::Complex64;
 
 use super::Params;
-
-/// Why identification results are not reproduced yet.
-pub const NEEDS_SYSID: &str = "needs frequency-domain identification from simulated sweeps: \
-     haltere simulate and haltere identify exist, but no study runs them yet";
 
 fn section<'a>(doc: &'a toml::Table, sec: &str) -> Result<&'a toml::Table> {
     doc.get(sec)
@@ -140,11 +135,6 @@ pub fn pole_map(title: &str, series: Vec<Series>) -> Result<String> {
 /// A pole series.
 pub fn pole_series(label: &str, p: &[Complex64], mark: Mark) -> Series {
     Series::new(label, pts(p), mark)
-}
-
-/// Records a published number not reproduced yet.
-pub fn not_yet(r: &mut StudyResult, key: &str, source: &str, unit: &str, theirs: f64, why: &str) {
-    r.compare(Comparison::not_reproduced(key, source, unit, theirs, why));
 }
 
 /// The note every study that compares stroke-plane derivatives carries.
