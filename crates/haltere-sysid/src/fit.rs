@@ -72,9 +72,9 @@ pub struct TfData {
 }
 
 /// Picks, for every output/input pair of `frf`, up to `points` log-spaced frequencies in
-/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` in the longest
-/// coherent band ([`longest_band`]; the nearest such grid frequency to each log-spaced
-/// target, without repeats). Pairs without any usable frequency
+/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` (with `contiguous`, only
+/// in the longest coherent band, [`longest_band`]; the nearest such grid frequency to each
+/// log-spaced target, without repeats). Pairs without any usable frequency
 /// are returned as errors in the second list, so a caller can warn and go on.
 pub fn select(
     frf: &Frf,
@@ -83,6 +83,7 @@ pub fn select(
     coherence_min: f64,
     points: usize,
     names: (&[String], &[String]),
+    contiguous: bool,
 ) -> (Vec<TfData>, Vec<SysidError>) {
     let (outputs, inputs) = names;
     let mut data = Vec::new();
@@ -98,7 +99,11 @@ pub fn select(
                         && frf.h_at(o, i, k).norm() > 0.0
                 })
                 .collect();
-            let usable = longest_band(&usable);
+            let usable = if contiguous {
+                longest_band(&usable)
+            } else {
+                usable
+            };
             let (Some(&lo), Some(&hi)) = (usable.first(), usable.last()) else {
                 skipped.push(SysidError::NoCoherentFrequency {
                     output: outputs.get(o).cloned().unwrap_or_default(),
@@ -148,11 +153,14 @@ pub fn select(
 pub const MAX_GAP_STEPS: usize = 4;
 
 /// The longest run of grid indices with no gap over [`MAX_GAP_STEPS`]. Fitting only a
-/// response's contiguous coherent band, as flight-test practice does, avoids the isolated
-/// points where noise alone lifted the coherence estimate over the threshold: those
-/// points are selected because their noise happened to align with the input, so their
-/// responses are biased (on the lateral test model, Y_v by -5 % and Y_Phi_d by -11 %
-/// over noise seeds, 1.3 bounds, against 0.1-0.2 % with the band rule).
+/// response's contiguous coherent band, as an analyst choosing each response's range
+/// would, avoids the isolated points where noise alone lifted the coherence estimate over
+/// the threshold: those points are selected because their noise happened to align with
+/// the input, so their magnitudes are biased upward (on the lateral test model, Y_v by
+/// -5 % and Y_Phi_d by -11 % over noise seeds, 1.3 bounds, against 0.1-0.2 % with the
+/// band rule). It is a choice, not a default: where a response has genuinely coherent
+/// stretches on both sides of a dip (an anti-resonance, or the low band of a flown
+/// record), keeping only the longest drops real information.
 fn longest_band(idx: &[usize]) -> Vec<usize> {
     let mut best: &[usize] = &[];
     let mut start = 0;

@@ -26,6 +26,9 @@ pub struct Settings {
     pub coherence_min: f64,
     /// Points per transfer function, `n_w`.
     pub points: usize,
+    /// Fit only each response's longest contiguous coherent band (see
+    /// [`fit::select`]).
+    pub contiguous_band: bool,
 }
 
 impl Settings {
@@ -47,6 +50,7 @@ impl Settings {
             grid_points,
             coherence_min: 0.6,
             points: 20,
+            contiguous_band: false,
         }
     }
 }
@@ -125,6 +129,7 @@ pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Ve
         settings.coherence_min,
         settings.points,
         (&s.outputs, &s.inputs),
+        settings.contiguous_band,
     );
     let data = data
         .into_iter()

@@ -465,6 +465,9 @@ pub struct FitSection {
     /// Points per transfer function (default 20).
     #[serde(default)]
     pub points: Option<usize>,
+    /// Fit only each response's longest contiguous coherent band (default false).
+    #[serde(default)]
+    pub contiguous_band: Option<bool>,
 }
 
 /// The `[model]` table.

@@ -219,7 +219,12 @@ fn lateral(seed: u64) {
         &outs,
         &plan(&[0.01, 0.005], 0.2, 40.0, 30.0, 1000.0, 0.1, seed),
     );
-    let set = settings(0.3, 35.0);
+    let mut set = settings(0.3, 35.0);
+    // The weak responses (v, and the roll pair at the top of the band) have coherence
+    // only patchily over 0.6 at their ends; fit each response's contiguous band, as an
+    // analyst would choose it, rather than the isolated points that noise lifted over the
+    // threshold (fit::longest_band gives the bias those points carry).
+    set.contiguous_band = true;
     let frf = identify::responses(&rec, &set).expect("responses");
     let (data, _) = identify::points(&frf, &s, &set);
     // As in flight-test practice, fit the responses the data define well: everything to

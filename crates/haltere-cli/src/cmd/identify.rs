@@ -157,6 +157,9 @@ fn run_chain(args: &Args) -> Result<Outcome> {
         if let Some(p) = f.points {
             settings.points = p;
         }
+        if let Some(c) = f.contiguous_band {
+            settings.contiguous_band = c;
+        }
     }
     let frf = identify::responses(&record, &settings)?;
     let (data, skipped) = identify::points(&frf, &structure, &settings);
