@@ -412,8 +412,13 @@ pub fn responses(
         }
         parts.push(s);
     }
-    let comp = spectra::composite(&parts, inputs.len())?;
-    Ok(frf::mimo(&comp, inputs.len())?)
+    // Conditioned responses per window, then the per-pair composite (random error plus
+    // resolution bias against the longest window), as `haltere identify` does.
+    let per_window = parts
+        .iter()
+        .map(|p| frf::mimo(p, inputs.len()))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(frf::composite(&per_window, &settings.windows_s)?)
 }
 
 /// Analysis settings for runs of `record_s` seconds in the band `[min_hz, max_hz]`; the lower
