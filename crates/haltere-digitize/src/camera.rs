@@ -183,12 +183,46 @@ impl Camera {
 
     /// Column and row of the pixel containing pixel coordinates `uv`, if inside the image.
     pub fn pixel_index(&self, uv: &Vector2<f64>) -> Option<(u32, u32)> {
-        let col = uv.x.floor();
-        let row = (self.height_px as f64 - uv.y).floor();
+        // floor(x) lies in [0, n) exactly when x does (n an integer), and truncation is the
+        // floor for x >= 0: no libm floor call on this hot path. NaN fails the comparisons.
+        let col = uv.x;
+        let row = self.height_px as f64 - uv.y;
         if col >= 0.0 && row >= 0.0 && col < self.width_px as f64 && row < self.height_px as f64 {
             Some((col as u32, row as u32))
         } else {
             None
+        }
+    }
+
+    /// The projection as a 3x4 matrix `P` of homogeneous pixel coordinates,
+    /// `(u w, v w, w) = P (x, y, z, 1)`: the DLT coefficients with L12 = 1, or for an
+    /// orthographic view the affine map with `w = 1`. Projection is linear in these
+    /// coordinates, so points on a line or plane can be projected by adding precomputed
+    /// multiples of `P`'s columns (see [`Camera::project`] for the one-point form).
+    pub fn homogeneous(&self) -> Matrix3x4<f64> {
+        match &self.projection {
+            Projection::Dlt(l) => Matrix3x4::new(
+                l[0], l[1], l[2], l[3], l[4], l[5], l[6], l[7], l[8], l[9], l[10], 1.0,
+            ),
+            Projection::Orthographic {
+                e_u,
+                e_v,
+                origin_px,
+                pixel_m,
+            } => Matrix3x4::new(
+                e_u.x / pixel_m,
+                e_u.y / pixel_m,
+                e_u.z / pixel_m,
+                origin_px.x,
+                e_v.x / pixel_m,
+                e_v.y / pixel_m,
+                e_v.z / pixel_m,
+                origin_px.y,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ),
         }
     }
 
@@ -422,6 +456,19 @@ mod tests {
         assert!(Camera::dlt([0.0; 11], 10, 10).is_err());
     }
 
+    /// The homogeneous matrix projects as `project` does (to round-off), for pinhole and
+    /// orthographic cameras alike.
+    #[test]
+    fn homogeneous_matrix_matches_project() {
+        let p = Vector3::new(1e-3, -2e-3, 0.5e-3);
+        for cam in test_cams() {
+            let h = cam.homogeneous() * p.push(1.0);
+            let uv = cam.project(&p).expect("in front");
+            let uv2 = Vector2::new(h.x / h.z, h.y / h.z);
+            assert!((uv - uv2).norm() < 1e-9, "{uv} vs {uv2}");
+        }
+    }
+
     #[test]
     fn pixel_index_convention() {
         let cams = test_cams();
@@ -429,5 +476,11 @@ mod tests {
         let c = cam.pixel_centre(3, 5);
         assert_eq!(cam.pixel_index(&c), Some((3, 5)));
         assert_eq!(cam.pixel_index(&Vector2::new(-0.1, 3.0)), None);
+        assert_eq!(cam.pixel_index(&Vector2::new(f64::NAN, 3.0)), None);
+        assert_eq!(
+            cam.pixel_index(&Vector2::new(1279.99, 0.01)),
+            Some((1279, 799))
+        );
+        assert_eq!(cam.pixel_index(&Vector2::new(1280.0, 0.01)), None);
     }
 }

@@ -209,14 +209,24 @@ fn template_fill(
     b: &Matrix3<f64>,
 ) -> f64 {
     let h = hull.voxel_m;
+    // voxel coordinates of body point q: a q + t
+    let a = b / h;
+    let t = (g - hull.origin_m) / h;
     let hit = tpl
         .iter()
         .filter(|q| {
-            let v = (g + b * *q - hull.origin_m) / h;
-            grid.get(&[v.x.floor() as i32, v.y.floor() as i32, v.z.floor() as i32])
+            let v = a * *q + t;
+            grid.get(&[floor_i32(v.x), floor_i32(v.y), floor_i32(v.z)])
         })
         .count();
     hit as f64 / tpl.len().max(1) as f64
+}
+
+/// Floor of a finite `x` well inside the i32 range, without a libm call (truncation, one
+/// less for negative non-integers).
+fn floor_i32(x: f64) -> i32 {
+    let t = x as i32;
+    t - i32::from((t as f64) > x)
 }
 
 /// Body pose as the placement of the body template (the model's head, thorax and abdomen)

@@ -167,7 +167,7 @@ mod tests {
 /// and `inside` the fraction of plate samples that fall on silhouette in every view.
 /// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
 pub mod refine {
-    use nalgebra::{Matrix3, Vector3};
+    use nalgebra::{Matrix3, Matrix3x4, Vector3};
 
     use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
     use crate::camera::Camera;
@@ -204,6 +204,11 @@ pub mod refine {
         target: Vec<bool>,
         n_target: usize,
         hit: Vec<u32>,
+        /// Target pixels hit by the plate being scored.
+        covered: usize,
+        /// Image width and height, pixels.
+        width: f64,
+        height: f64,
     }
 
     impl PlateProblem<'_> {
@@ -266,6 +271,9 @@ pub mod refine {
                         target,
                         n_target,
                         hit: vec![0; (w * h) as usize],
+                        covered: 0,
+                        width: cam.width_px as f64,
+                        height: cam.height_px as f64,
                     }
                 })
                 .collect();
@@ -274,6 +282,7 @@ pub mod refine {
                 plate: self.plate(self.step_m),
                 coarse: self.plate(2.0 * self.step_m),
                 locals,
+                homs: self.cams.iter().map(Camera::homogeneous).collect(),
                 stamp: 0,
             })
         }
@@ -353,6 +362,8 @@ pub mod refine {
         /// Samples at twice the spacing (a quarter as many), for the pitch scan.
         coarse: Vec<(f64, f64)>,
         locals: Vec<Local>,
+        /// Each camera's homogeneous projection matrix.
+        homs: Vec<Matrix3x4<f64>>,
         stamp: u32,
     }
 
@@ -382,33 +393,53 @@ pub mod refine {
             let stamp = self.stamp;
             let [c, s, _] = wing_axes(pr.side, a);
             let (c, s) = (pr.stroke_plane * c, pr.stroke_plane * s);
+            // The plate point hinge + xi s + eta c has homogeneous image
+            // P (hinge, 1) + xi P (s, 0) + eta P (c, 0): three vectors per camera and
+            // pose, then two multiply-adds per coordinate per sample.
+            let maps: Vec<[Vector3<f64>; 3]> = self
+                .homs
+                .iter()
+                .map(|p| {
+                    let m = p.fixed_view::<3, 3>(0, 0);
+                    [m * pr.hinge_m + p.column(3), m * s, m * c]
+                })
+                .collect();
             let mut inside = 0usize;
-            let mut covered = vec![0usize; self.locals.len()];
             for (xi, eta) in plate {
-                let x = pr.hinge_m + s * *xi + c * *eta;
                 let mut all_in = true;
-                for (k, (cam, loc)) in pr.cams.iter().zip(self.locals.iter_mut()).enumerate() {
-                    let Some((col, row)) = cam.project(&x).and_then(|uv| cam.pixel_index(&uv))
-                    else {
+                for (k, loc) in self.locals.iter_mut().enumerate() {
+                    let [o, ds, dc] = &maps[k];
+                    let hw = o + ds * *xi + dc * *eta;
+                    if hw.z.abs() < 1e-300 {
                         all_in = false;
                         continue;
-                    };
-                    all_in &= pr.masks[k].get(col as i64, row as i64);
-                    let (lc, lr) = (col as i64 - loc.c0, row as i64 - loc.r0);
+                    }
+                    let u = hw.x / hw.z;
+                    let r = loc.height - hw.y / hw.z;
+                    // floor(u) in [0, width) exactly when u is, and truncation is the
+                    // floor there (as in Camera::pixel_index)
+                    if !(u >= 0.0 && r >= 0.0 && u < loc.width && r < loc.height) {
+                        all_in = false;
+                        continue;
+                    }
+                    let (col, row) = (u as i64, r as i64);
+                    all_in &=
+                        pr.masks[k].data[row as usize * pr.masks[k].width as usize + col as usize];
+                    let (lc, lr) = (col - loc.c0, row - loc.r0);
                     if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
                         let i = (lr * loc.w + lc) as usize;
                         if loc.target[i] && loc.hit[i] != stamp {
                             loc.hit[i] = stamp;
-                            covered[k] += 1;
+                            loc.covered += 1;
                         }
                     }
                 }
                 inside += usize::from(all_in);
             }
-            let cov: f64 = covered
-                .iter()
-                .zip(self.locals.iter())
-                .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
+            let cov: f64 = self
+                .locals
+                .iter_mut()
+                .map(|l| std::mem::take(&mut l.covered) as f64 / l.n_target.max(1) as f64)
                 .sum::<f64>()
                 / self.locals.len() as f64;
             cov + inside as f64 / plate.len().max(1) as f64
