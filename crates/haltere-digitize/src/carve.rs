@@ -69,10 +69,53 @@ impl Hull {
 /// Levels of the octree below a top cell (top cells are 2^LEVELS voxels on a side).
 const LEVELS: u32 = 4;
 
+/// One camera prepared for a grid: since projection is linear in homogeneous coordinates,
+/// the image of grid point (i, j, k) is `ax[i] + ay[j] + az[k]` (each the product of one
+/// column of the camera's 3x4 matrix with that coordinate, the last column folded into
+/// `ax`), for cube corners and voxel centres alike. Three additions and a division per
+/// point instead of a general projection, for pinhole and orthographic cameras alike.
 struct View<'a> {
-    cam: &'a Camera,
     mask: &'a Mask,
     sat: Integral,
+    /// Homogeneous image terms of grid-plane coordinates (index t at t h from the origin).
+    corner: [Vec<Vector3<f64>>; 3],
+    /// The same at voxel centres ((t + 0.5) h).
+    centre: [Vec<Vector3<f64>>; 3],
+    width: f64,
+    height: f64,
+}
+
+impl<'a> View<'a> {
+    fn new(cam: &Camera, mask: &'a Mask, origin: &Vector3<f64>, h: f64, n: i32) -> Self {
+        let p = cam.homogeneous();
+        let terms = |off: f64| -> [Vec<Vector3<f64>>; 3] {
+            std::array::from_fn(|a| {
+                (0..=n)
+                    .map(|t| {
+                        let c = p.column(a) * (origin[a] + (t as f64 + off) * h);
+                        if a == 0 { c + p.column(3) } else { c }
+                    })
+                    .collect()
+            })
+        };
+        Self {
+            mask,
+            sat: Integral::new(mask),
+            corner: terms(0.0),
+            centre: terms(0.5),
+            width: cam.width_px as f64,
+            height: cam.height_px as f64,
+        }
+    }
+
+    /// Pixel coordinates (u, image row) of a homogeneous image point; `None` in the focal
+    /// plane (as [`Camera::project`]).
+    fn image(hw: &Vector3<f64>, height: f64) -> Option<(f64, f64)> {
+        if hw.z.abs() < 1e-300 {
+            return None;
+        }
+        Some((hw.x / hw.z, height - hw.y / hw.z))
+    }
 }
 
 /// Result of testing a cube against one view.
@@ -83,66 +126,70 @@ enum Seen {
     Partial,
 }
 
-fn test_cube(v: &View, lo: &Vector3<f64>, size: f64) -> Seen {
-    let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for i in 0..8 {
-        let c = lo
-            + Vector3::new(
-                if i & 1 == 0 { 0.0 } else { size },
-                if i & 2 == 0 { 0.0 } else { size },
-                if i & 4 == 0 { 0.0 } else { size },
-            );
-        let Some(uv) = v.cam.project(&c) else {
+/// Floor of `x` as an integer without a libm call; saturates far outside the i64 range
+/// (only ever clipped to the image afterwards).
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
+}
+
+fn test_cube(v: &View, idx: [i32; 3], n: i32) -> Seen {
+    let (mut umin, mut umax, mut rmin, mut rmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    let [i, j, k] = idx.map(|t| t as usize);
+    let n = n as usize;
+    for c in 0..8 {
+        let hw = v.corner[0][if c & 1 == 0 { i } else { i + n }]
+            + v.corner[1][if c & 2 == 0 { j } else { j + n }]
+            + v.corner[2][if c & 4 == 0 { k } else { k + n }];
+        let Some((u, r)) = View::image(&hw, v.height) else {
             return Seen::Partial;
         };
-        umin = umin.min(uv.x);
-        umax = umax.max(uv.x);
-        vmin = vmin.min(uv.y);
-        vmax = vmax.max(uv.y);
+        umin = umin.min(u);
+        umax = umax.max(u);
+        rmin = rmin.min(r);
+        rmax = rmax.max(r);
     }
-    let h = v.cam.height_px as f64;
-    let (c0, c1) = (umin.floor() as i64, umax.ceil() as i64);
-    let (r0, r1) = ((h - vmax).floor() as i64, (h - vmin).ceil() as i64);
-    let n = v.sat.count(c0, c1, r0, r1);
-    if n == 0 {
+    let (c0, c1) = (floor_i64(umin), -floor_i64(-umax));
+    let (r0, r1) = (floor_i64(rmin), -floor_i64(-rmax));
+    let cnt = v.sat.count(c0, c1, r0, r1);
+    if cnt == 0 {
         return Seen::Empty;
     }
     let inside = c0 >= 0 && r0 >= 0 && c1 <= v.sat.width() as i64 && r1 <= v.sat.height() as i64;
-    if inside && n as i64 == (c1 - c0) * (r1 - r0) {
+    if inside && cnt as i64 == (c1 - c0) * (r1 - r0) {
         Seen::Full
     } else {
         Seen::Partial
     }
 }
 
-fn voxel_in_all(views: &[View], centre: &Vector3<f64>) -> bool {
+/// Is the centre of voxel `idx` on the silhouette in every view?
+fn voxel_in_all(views: &[View], idx: [i32; 3]) -> bool {
+    let [i, j, k] = idx.map(|t| t as usize);
     views.iter().all(|v| {
-        v.cam
-            .project(centre)
-            .and_then(|uv| v.cam.pixel_index(&uv))
-            .is_some_and(|(c, r)| v.mask.get(c as i64, r as i64))
+        let hw = v.centre[0][i] + v.centre[1][j] + v.centre[2][k];
+        // floor(x) in [0, n) exactly when x is; truncation is the floor there
+        View::image(&hw, v.height).is_some_and(|(u, r)| {
+            u >= 0.0
+                && r >= 0.0
+                && u < v.width
+                && r < v.height
+                && v.mask.data[r as usize * v.mask.width as usize + u as usize]
+        })
     })
 }
 
-fn carve_cube(
-    views: &[View],
-    origin: &Vector3<f64>,
-    h: f64,
-    idx: [i32; 3],
-    level: u32,
-    out: &mut Vec<[i32; 3]>,
-) {
+fn carve_cube(views: &[View], idx: [i32; 3], level: u32, out: &mut Vec<[i32; 3]>) {
     let n = 1i32 << level;
-    let lo = origin + Vector3::new(idx[0] as f64, idx[1] as f64, idx[2] as f64) * h;
     if level == 0 {
-        if voxel_in_all(views, &(lo + Vector3::repeat(0.5 * h))) {
+        if voxel_in_all(views, idx) {
             out.push(idx);
         }
         return;
     }
     let mut all_full = true;
     for v in views {
-        match test_cube(v, &lo, n as f64 * h) {
+        match test_cube(v, idx, n) {
             Seen::Empty => return,
             Seen::Partial => all_full = false,
             Seen::Full => {}
@@ -165,7 +212,7 @@ fn carve_cube(
             idx[1] + if c & 2 == 0 { 0 } else { m },
             idx[2] + if c & 4 == 0 { 0 } else { m },
         ];
-        carve_cube(views, origin, h, child, level - 1, out);
+        carve_cube(views, child, level - 1, out);
     }
 }
 
@@ -193,21 +240,17 @@ pub fn carve(
             )));
         }
     }
-    let views: Vec<View> = cams
-        .iter()
-        .zip(masks)
-        .map(|(cam, mask)| View {
-            cam,
-            mask,
-            sat: Integral::new(mask),
-        })
-        .collect();
     let h = params.voxel_m;
     let top = 1i32 << LEVELS;
     let ntop = ((2.0 * params.half_extent_m / h) / top as f64)
         .ceil()
         .max(1.0) as i32;
     let origin = centre_m - Vector3::repeat(0.5 * (ntop * top) as f64 * h);
+    let views: Vec<View> = cams
+        .iter()
+        .zip(masks)
+        .map(|(cam, mask)| View::new(cam, mask, &origin, h, ntop * top))
+        .collect();
     let tops: Vec<[i32; 3]> = (0..ntop)
         .flat_map(|i| {
             (0..ntop).flat_map(move |j| (0..ntop).map(move |k| [i * top, j * top, k * top]))
@@ -217,7 +260,7 @@ pub fn carve(
         .par_iter()
         .flat_map_iter(|t| {
             let mut out = Vec::new();
-            carve_cube(&views, &origin, h, *t, LEVELS, &mut out);
+            carve_cube(&views, *t, LEVELS, &mut out);
             out
         })
         .collect();
@@ -232,6 +275,46 @@ pub fn carve(
 mod tests {
     use super::*;
     use crate::camera::Camera;
+
+    /// Every voxel of the grid tested one by one through the general projection
+    /// ([`Camera::project`], [`Camera::pixel_index`], [`Mask::get`]): the reference the
+    /// hierarchical carve with its precomputed projection terms must reproduce exactly.
+    fn brute_force(cams: &[Camera], masks: &[Mask], hull: &Hull, n: i32) -> Vec<[i32; 3]> {
+        let mut out = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let v = [i, j, k];
+                    let x = hull.centre(&v);
+                    if cams.iter().zip(masks).all(|(c, m)| {
+                        c.project(&x)
+                            .and_then(|uv| c.pixel_index(&uv))
+                            .is_some_and(|(col, row)| m.get(col as i64, row as i64))
+                    }) {
+                        out.push(v);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn disc_masks(cams: &[Camera], centre_px: f64, r_px: f64) -> Vec<Mask> {
+        cams.iter()
+            .map(|c| {
+                let w = c.width_px;
+                Mask::from_fn(w, c.height_px, |i| {
+                    let p = c.pixel_centre((i % w as usize) as u32, (i / w as usize) as u32);
+                    (p - nalgebra::Vector2::new(centre_px, centre_px)).norm() <= r_px
+                })
+            })
+            .collect()
+    }
+
+    fn sorted(mut v: Vec<[i32; 3]>) -> Vec<[i32; 3]> {
+        v.sort();
+        v
+    }
 
     /// Three orthographic views of a sphere: the visual hull is the intersection of three
     /// cylinders of radius r (the Steinmetz solid), of volume 8 (2 - sqrt 2) r^3.
@@ -248,16 +331,7 @@ mod tests {
             Camera::orthographic(Vector3::y(), Vector3::z(), pix, w, h).expect("camera"),
             Camera::orthographic(Vector3::z(), Vector3::x(), pix, w, h).expect("camera"),
         ];
-        let masks: Vec<Mask> = cams
-            .iter()
-            .map(|c| {
-                Mask::from_fn(w, h, |i| {
-                    let p = c.pixel_centre((i % w as usize) as u32, (i / w as usize) as u32);
-                    let d = (p - nalgebra::Vector2::new(w as f64 / 2.0, h as f64 / 2.0)) * pix;
-                    d.norm() <= r
-                })
-            })
-            .collect();
+        let masks = disc_masks(&cams, 100.0, 40.0);
         let params = CarveParams {
             voxel_m: pix,
             half_extent_m: 1.3 * r,
@@ -266,31 +340,58 @@ mod tests {
         let exact = 8.0 * (2.0 - 2f64.sqrt()) * r.powi(3);
         let rel = hull.volume_m3() / exact - 1.0;
         assert!(rel.abs() < 0.02, "volume error {rel}");
+        let n = hull.voxels.iter().flatten().copied().max().unwrap_or(0) + 40;
+        assert_eq!(
+            sorted(hull.voxels.clone()),
+            sorted(brute_force(&cams, &masks, &hull, n))
+        );
+    }
 
-        let views: Vec<View> = cams
-            .iter()
-            .zip(&masks)
-            .map(|(cam, mask)| View {
-                cam,
-                mask,
-                sat: Integral::new(mask),
-            })
-            .collect();
-        let n = (hull.voxels.iter().flatten().copied().max().unwrap_or(0) + 40) as i32;
-        let mut brute = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                for k in 0..n {
-                    let v = [i, j, k];
-                    if voxel_in_all(&views, &hull.centre(&v)) {
-                        brute.push(v);
-                    }
-                }
-            }
-        }
-        let mut got = hull.voxels.clone();
-        got.sort();
-        brute.sort();
-        assert_eq!(got, brute);
+    /// Pinhole cameras, oblique to the grid and at different distances (the general
+    /// projective case): the hierarchical carve equals the voxel-by-voxel test.
+    #[test]
+    fn pinhole_octree_equals_brute_force() {
+        let (w, h) = (160u32, 160u32);
+        let cams = vec![
+            Camera::pinhole_looking_at(
+                Vector3::new(0.0, 0.0, -0.05),
+                Vector3::z(),
+                Vector3::x(),
+                4000.0,
+                w,
+                h,
+            )
+            .expect("camera"),
+            Camera::pinhole_looking_at(
+                Vector3::new(0.02, 0.04, 0.01),
+                Vector3::new(-0.02, -0.04, -0.01),
+                Vector3::z(),
+                5000.0,
+                w,
+                h,
+            )
+            .expect("camera"),
+            Camera::pinhole_looking_at(
+                Vector3::new(0.06, 0.0, 0.0),
+                -Vector3::x(),
+                -Vector3::z(),
+                6000.0,
+                w,
+                h,
+            )
+            .expect("camera"),
+        ];
+        let masks = disc_masks(&cams, 80.0, 30.0);
+        let params = CarveParams {
+            voxel_m: 2.5e-5,
+            half_extent_m: 0.5e-3,
+        };
+        let hull = carve(&cams, &masks, &Vector3::zeros(), &params).expect("carve");
+        assert!(hull.voxels.len() > 1000, "{} voxels", hull.voxels.len());
+        let n = hull.voxels.iter().flatten().copied().max().unwrap_or(0) + 8;
+        assert_eq!(
+            sorted(hull.voxels.clone()),
+            sorted(brute_force(&cams, &masks, &hull, n))
+        );
     }
 }

@@ -110,7 +110,59 @@ fn add(a: &[i32; 3], b: &[i32; 3]) -> [i32; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// Voxels of `set` all of whose 6-neighbours are in `grid`.
+/// City-block (L1) distance, in voxels, from each cell of `grid` to the nearest empty
+/// cell (0 on empty cells; cells beyond the grid count as empty). `erosion_voxels` passes of
+/// 6-neighbour erosion keep exactly the voxels deeper than the pass count, since k-fold
+/// erosion by the 6-neighbour cross is erosion by the L1 ball of radius k; two raster
+/// passes (Rosenfeld and Pfaltz 1966, J ACM 13:471) give the exact L1 distance, in place of
+/// k passes each rebuilding the occupancy grid.
+fn l1_depth(grid: &Grid) -> Vec<u16> {
+    let [nx, ny, nz] = grid.dim;
+    let (sx, sy) = (ny * nz, nz);
+    let mut d: Vec<u16> = grid
+        .bits
+        .iter()
+        .map(|&b| if b { u16::MAX } else { 0 })
+        .collect();
+    for x in 0..nx {
+        for y in 0..ny {
+            for z in 0..nz {
+                let i = x * sx + y * sy + z;
+                if d[i] == 0 {
+                    continue;
+                }
+                let m = [
+                    if x > 0 { d[i - sx] } else { 0 },
+                    if y > 0 { d[i - sy] } else { 0 },
+                    if z > 0 { d[i - 1] } else { 0 },
+                ];
+                d[i] = m.iter().min().copied().unwrap_or(0).saturating_add(1);
+            }
+        }
+    }
+    for x in (0..nx).rev() {
+        for y in (0..ny).rev() {
+            for z in (0..nz).rev() {
+                let i = x * sx + y * sy + z;
+                if d[i] == 0 {
+                    continue;
+                }
+                let m = [
+                    if x + 1 < nx { d[i + sx] } else { 0 },
+                    if y + 1 < ny { d[i + sy] } else { 0 },
+                    if z + 1 < nz { d[i + 1] } else { 0 },
+                ];
+                let via = m.iter().min().copied().unwrap_or(0).saturating_add(1);
+                d[i] = d[i].min(via);
+            }
+        }
+    }
+    d
+}
+
+/// Voxels of `set` all of whose 6-neighbours are in `grid` (one erosion pass; the direct
+/// form [`l1_depth`] is checked against).
+#[cfg(test)]
 fn erode(set: &[[i32; 3]], grid: &Grid) -> Vec<[i32; 3]> {
     set.iter()
         .filter(|v| N6.iter().all(|d| grid.get(&add(v, d))))
@@ -453,21 +505,22 @@ fn eroded_body_centre(
     p: &SegmentParams,
     frame: usize,
 ) -> Result<Vector3<f64>, DigitizeError> {
-    let grid = Grid::new(&hull.voxels, 1);
-    let mut core = hull.voxels.clone();
-    let mut g = grid;
-    for _ in 0..p.erosion_voxels {
-        core = erode(&core, &g);
-        if core.is_empty() {
-            return Err(DigitizeError::Frame {
-                frame,
-                reason: format!(
-                    "nothing survives {} erosion passes: no body found",
-                    p.erosion_voxels
-                ),
-            });
-        }
-        g = Grid::new(&core, 1);
+    let depth = l1_depth(hull_grid);
+    let k = p.erosion_voxels.min(u16::MAX as usize - 1) as u16;
+    let core: Vec<[i32; 3]> = hull
+        .voxels
+        .iter()
+        .filter(|v| hull_grid.index(v).is_some_and(|i| depth[i] > k))
+        .copied()
+        .collect();
+    if core.is_empty() {
+        return Err(DigitizeError::Frame {
+            frame,
+            reason: format!(
+                "nothing survives {} erosion passes: no body found",
+                p.erosion_voxels
+            ),
+        });
     }
     let core = largest_component(&core);
     // Dilate back by erosion + 1 passes, inside the hull.
@@ -520,22 +573,32 @@ fn segment_impl(
     let hull_grid = Grid::new(&hull.voxels, 1);
     // With the body pose known from neighbouring frames the template search starts there,
     // and the eroded core (only a starting point) is not needed.
+    // A seeded search starts at the seed; the eroded core is then needed only if the
+    // local fit falls short and the full search runs.
     let core_centre = match prior {
-        Some((o, _)) => o,
-        None => eroded_body_centre(hull, &hull_grid, p, frame)?,
+        Some((o, _)) => Some(o),
+        None if seed.is_some() => None,
+        None => Some(eroded_body_centre(hull, &hull_grid, p, frame)?),
     };
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
     let (body_origin, bframe, body_fill) = match seed {
         Some(sd) => {
-            let local = fit_body_template(hull, &hull_grid, p, core_centre, None, Some(sd.0));
+            let local = fit_body_template(hull, &hull_grid, p, sd.0.0, None, Some(sd.0));
             if local.2 >= sd.1 - SEED_FILL_DROP {
                 local
             } else {
-                let full = fit_body_template(hull, &hull_grid, p, core_centre, None, None);
+                let start = match core_centre {
+                    Some(c) => c,
+                    None => eroded_body_centre(hull, &hull_grid, p, frame)?,
+                };
+                let full = fit_body_template(hull, &hull_grid, p, start, None, None);
                 if full.2 > local.2 { full } else { local }
             }
         }
-        None => fit_body_template(hull, &hull_grid, p, core_centre, prior, None),
+        None => {
+            let start = core_centre.expect("computed above when there is no seed");
+            fit_body_template(hull, &hull_grid, p, start, prior, None)
+        }
     };
     let fwd: Vector3<f64> = bframe.column(0).into();
     let inside: Vec<bool> = all
@@ -639,4 +702,45 @@ fn segment_impl(
         body_frame: Matrix3::from_columns(&[fwd, right, down]),
         body_fill,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two-pass L1 depth keeps after k erosions exactly what k explicit 6-neighbour
+    /// erosion passes keep (each pass on a freshly built grid), on a body-and-wings shape:
+    /// two overlapping balls with a thin slab through them.
+    #[test]
+    fn depth_threshold_equals_repeated_erosion() {
+        let mut set = Vec::new();
+        for x in -30..30i32 {
+            for y in -20..20i32 {
+                for z in -20..20i32 {
+                    let b1 = (x + 8).pow(2) + y * y + z * z <= 144;
+                    let b2 = (x - 6).pow(2) + y * y + (z - 3).pow(2) <= 81;
+                    let slab = z.abs() <= 1 && y.abs() < 18;
+                    if b1 || b2 || slab {
+                        set.push([x, y, z]);
+                    }
+                }
+            }
+        }
+        let grid = Grid::new(&set, 1);
+        let depth = l1_depth(&grid);
+        let mut core = set.clone();
+        for k in 1..=6u16 {
+            core = erode(&core, &Grid::new(&core, 1));
+            let mut by_depth: Vec<[i32; 3]> = set
+                .iter()
+                .filter(|v| grid.index(v).is_some_and(|i| depth[i] > k))
+                .copied()
+                .collect();
+            let mut want = core.clone();
+            by_depth.sort();
+            want.sort();
+            assert_eq!(by_depth, want, "after {k} passes");
+            assert!(!want.is_empty());
+        }
+    }
 }

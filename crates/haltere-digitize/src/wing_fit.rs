@@ -196,12 +196,15 @@ pub mod refine {
         pub step_m: f64,
     }
 
+    /// Flag of a silhouette pixel of the wing's voxels in [`Local`]'s window.
+    const TARGET: u8 = 2;
+
     struct Local {
         c0: i64,
         r0: i64,
         w: i64,
         h: i64,
-        target: Vec<bool>,
+        flags: Vec<u8>,
         n_target: usize,
         hit: Vec<u32>,
         /// Target pixels hit by the plate being scored.
@@ -246,7 +249,8 @@ pub mod refine {
             let locals: Vec<Local> = self
                 .cams
                 .iter()
-                .map(|cam| {
+                .zip(self.masks)
+                .map(|(cam, mask)| {
                     let px: Vec<(i64, i64)> = outboard
                         .iter()
                         .filter_map(|v| cam.project(v).and_then(|uv| cam.pixel_index(&uv)))
@@ -258,17 +262,22 @@ pub mod refine {
                     let c1 = px.iter().map(|p| p.0).max().unwrap_or(0) + pad;
                     let r1 = px.iter().map(|p| p.1).max().unwrap_or(0) + pad;
                     let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
-                    let mut target = vec![false; (w * h) as usize];
+                    // bit 0: silhouette (a copy of the window, so the inner loop reads one
+                    // small array), bit 1: target
+                    let mut flags: Vec<u8> = (0..h)
+                        .flat_map(|r| (0..w).map(move |c| (c, r)))
+                        .map(|(c, r)| u8::from(mask.get(c + c0, r + r0)))
+                        .collect();
                     for (c, r) in &px {
-                        target[((r - r0) * w + (c - c0)) as usize] = true;
+                        flags[((r - r0) * w + (c - c0)) as usize] |= TARGET;
                     }
-                    let n_target = target.iter().filter(|b| **b).count();
+                    let n_target = flags.iter().filter(|f| **f & TARGET != 0).count();
                     Local {
                         c0,
                         r0,
                         w,
                         h,
-                        target,
+                        flags,
                         n_target,
                         hit: vec![0; (w * h) as usize],
                         covered: 0,
@@ -423,15 +432,18 @@ pub mod refine {
                         continue;
                     }
                     let (col, row) = (u as i64, r as i64);
-                    all_in &=
-                        pr.masks[k].data[row as usize * pr.masks[k].width as usize + col as usize];
                     let (lc, lr) = (col - loc.c0, row - loc.r0);
                     if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
                         let i = (lr * loc.w + lc) as usize;
-                        if loc.target[i] && loc.hit[i] != stamp {
+                        let f = loc.flags[i];
+                        all_in &= f & 1 != 0;
+                        if f & TARGET != 0 && loc.hit[i] != stamp {
                             loc.hit[i] = stamp;
                             loc.covered += 1;
                         }
+                    } else {
+                        let m = &pr.masks[k];
+                        all_in &= m.data[row as usize * m.width as usize + col as usize];
                     }
                 }
                 inside += usize::from(all_in);
