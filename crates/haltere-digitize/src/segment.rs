@@ -261,16 +261,19 @@ fn template_fill(
     b: &Matrix3<f64>,
 ) -> f64 {
     let h = hull.voxel_m;
-    // voxel coordinates of body point q: a q + t
+    // grid coordinates (voxel index less the grid's corner) of body point q: a q + t
     let a = b / h;
-    let t = (g - hull.origin_m) / h;
-    let hit = tpl
-        .iter()
-        .filter(|q| {
-            let v = a * *q + t;
-            grid.get(&[floor_i32(v.x), floor_i32(v.y), floor_i32(v.z)])
-        })
-        .count();
+    let t = (g - hull.origin_m) / h - Vector3::from(grid.lo.map(f64::from));
+    let [n0, n1, n2] = grid.dim;
+    let mut hit = 0usize;
+    for q in tpl {
+        let v = a * q + t;
+        let (x, y, z) = (floor_i32(v.x), floor_i32(v.y), floor_i32(v.z));
+        // one unsigned comparison per axis rejects both sides of the grid
+        if (x as u32 as usize) < n0 && (y as u32 as usize) < n1 && (z as u32 as usize) < n2 {
+            hit += usize::from(grid.bits[(x as usize * n1 + y as usize) * n2 + z as usize]);
+        }
+    }
     hit as f64 / tpl.len().max(1) as f64
 }
 

@@ -167,6 +167,8 @@ mod tests {
 /// and `inside` the fraction of plate samples that fall on silhouette in every view.
 /// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
 pub mod refine {
+    use std::collections::HashMap;
+
     use nalgebra::{Matrix3, Matrix3x4, Vector3};
 
     use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
@@ -292,6 +294,7 @@ pub mod refine {
                 coarse: self.plate(2.0 * self.step_m),
                 locals,
                 homs: self.cams.iter().map(Camera::homogeneous).collect(),
+                coarse_mode: false,
                 stamp: 0,
             })
         }
@@ -373,6 +376,8 @@ pub mod refine {
         locals: Vec<Local>,
         /// Each camera's homogeneous projection matrix.
         homs: Vec<Matrix3x4<f64>>,
+        /// Whether the descent currently scores on the coarse plate.
+        coarse_mode: bool,
         stamp: u32,
     }
 
@@ -383,6 +388,15 @@ pub mod refine {
             let s = self.score_on(&plate, a);
             self.plate = plate;
             s
+        }
+
+        /// The score with the plate `coarse_mode` selects.
+        fn score_mode(&mut self, a: &WingAngles) -> f64 {
+            if self.coarse_mode {
+                self.score_coarse(a)
+            } else {
+                self.score(a)
+            }
         }
 
         /// The score with the coarse plate: coverage is then about a quarter of the full
@@ -460,9 +474,24 @@ pub mod refine {
         /// Coordinate descent on stroke, deviation and pitch from `start`, steps 2, 1, 0.5
         /// and 0.25 deg, at most 12 sweeps per step; pitch wrapped to the half turn.
         fn descend(&mut self, start: WingAngles) -> (WingAngles, f64) {
+            // Scores already computed in this descent, by angles rounded to 1e-9 rad
+            // (distinct trial points are at least 0.25 deg apart): a sweep after a move
+            // tries the point it came from again, and each step ends with a sweep whose
+            // trials are mostly known. The score is a pure function of the angles, so this
+            // changes nothing but the work.
+            let key = |a: &WingAngles| {
+                [a.stroke_rad, a.deviation_rad, a.pitch_rad].map(|x| (x * 1e9).round() as i64)
+            };
+            let mut seen: HashMap<[i64; 3], f64> = HashMap::new();
             let mut best = start;
-            let mut best_s = self.score(&best);
-            for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
+            let mut best_s = 0.0;
+            for (step_deg, coarse) in [(2.0f64, true), (1.0, true), (0.5, false), (0.25, false)] {
+                if coarse != self.coarse_mode || seen.is_empty() {
+                    self.coarse_mode = coarse;
+                    seen.clear();
+                    best_s = self.score_mode(&best);
+                    seen.insert(key(&best), best_s);
+                }
                 let st = step_deg.to_radians();
                 for _ in 0..12 {
                     let mut improved = false;
@@ -480,7 +509,14 @@ pub mod refine {
                             1 => a.deviation_rad += sgn * st,
                             _ => a.pitch_rad += sgn * st,
                         }
-                        let s = self.score(&a);
+                        let s = match seen.get(&key(&a)) {
+                            Some(s) => *s,
+                            None => {
+                                let s = self.score_mode(&a);
+                                seen.insert(key(&a), s);
+                                s
+                            }
+                        };
                         if s > best_s {
                             best_s = s;
                             best = a;
