@@ -11,7 +11,7 @@ use crate::DigitizeError;
 use crate::angles::{Side, WingAngles, angles_from_axes, stroke_plane_frame, wrap_half_turn};
 use crate::camera::{Camera, triangulate};
 use crate::carve::{CarveParams, Hull, carve};
-use crate::segment::{SegmentParams, segment, segment_seeded};
+use crate::segment::{SegmentParams, body_estimate, segment};
 use crate::silhouette::Mask;
 use crate::synth::ModelInsect;
 use crate::wing_fit::fit_wing;
@@ -442,7 +442,8 @@ where
             .collect();
         // Unconstrained body estimates, in parallel blocks of consecutive frames: the
         // first frame of a block (or one after a failure) gets the full search, the others
-        // a local search seeded from the frame before (see `segment_seeded`).
+        // a local search seeded from the frame before (see `segment_seeded`); the wing
+        // split waits for the second pass.
         let first: Vec<Option<BodyEstimate>> = hulls
             .par_chunks(SEED_BLOCK_FRAMES)
             .enumerate()
@@ -452,12 +453,9 @@ where
                 for (k, h) in block.iter().enumerate() {
                     let i = lo + b * SEED_BLOCK_FRAMES + k;
                     let est = h.as_ref().ok().and_then(|(_, h)| {
-                        let s = match prev {
-                            Some((o, a, f)) => segment_seeded(h, &p.segment, ((o, a), f), i),
-                            None => segment(h, &p.segment, None, None, i),
-                        }
-                        .ok()?;
-                        Some((s.body_origin_m, s.body_frame.column(0).into(), s.body_fill))
+                        let seed = prev.map(|(o, a, f)| ((o, a), f));
+                        let (o, b, f) = body_estimate(h, &p.segment, seed, i).ok()?;
+                        Some((o, b.column(0).into(), f))
                     });
                     prev = est;
                     out.push(est);

@@ -561,6 +561,66 @@ fn eroded_body_centre(
     Ok(mean_cov(&body).0)
 }
 
+/// The body template's pose (origin, frame, fill) in a non-empty hull: from `prior`
+/// (axis fixed), from `seed` (local search, full search if the fill drops), or by the full
+/// search from the eroded core.
+fn body_pose(
+    hull: &Hull,
+    hull_grid: &Grid,
+    p: &SegmentParams,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<(Vector3<f64>, Matrix3<f64>, f64), DigitizeError> {
+    // With the body pose known from neighbouring frames the template search starts there,
+    // and the eroded core (only a starting point) is not needed. A seeded search starts at
+    // the seed; the eroded core is then needed only if the local fit falls short and the
+    // full search runs.
+    let core_centre = match prior {
+        Some((o, _)) => Some(o),
+        None if seed.is_some() => None,
+        None => Some(eroded_body_centre(hull, hull_grid, p, frame)?),
+    };
+    Ok(match seed {
+        Some(sd) => {
+            let local = fit_body_template(hull, hull_grid, p, sd.0.0, None, Some(sd.0));
+            if local.2 >= sd.1 - SEED_FILL_DROP {
+                local
+            } else {
+                let start = match core_centre {
+                    Some(c) => c,
+                    None => eroded_body_centre(hull, hull_grid, p, frame)?,
+                };
+                let full = fit_body_template(hull, hull_grid, p, start, None, None);
+                if full.2 > local.2 { full } else { local }
+            }
+        }
+        None => {
+            let start = core_centre.expect("computed above when there is no seed");
+            fit_body_template(hull, hull_grid, p, start, prior, None)
+        }
+    })
+}
+
+/// The body alone, without the wing split: (template origin, body frame, template fill),
+/// by the full search or, given the previous frame's `seed`, the local one of
+/// [`segment_seeded`]; the same pose [`segment`] / [`segment_seeded`] would report, for a
+/// first pass that needs only the body.
+pub fn body_estimate(
+    hull: &Hull,
+    p: &SegmentParams,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<(Vector3<f64>, Matrix3<f64>, f64), DigitizeError> {
+    if hull.voxels.is_empty() {
+        return Err(DigitizeError::Frame {
+            frame,
+            reason: "the visual hull is empty".into(),
+        });
+    }
+    body_pose(hull, &Grid::new(&hull.voxels, 1), p, None, seed, frame)
+}
+
 fn segment_impl(
     hull: &Hull,
     p: &SegmentParams,
@@ -574,35 +634,8 @@ fn segment_impl(
         return Err(fail("the visual hull is empty".into()));
     }
     let hull_grid = Grid::new(&hull.voxels, 1);
-    // With the body pose known from neighbouring frames the template search starts there,
-    // and the eroded core (only a starting point) is not needed.
-    // A seeded search starts at the seed; the eroded core is then needed only if the
-    // local fit falls short and the full search runs.
-    let core_centre = match prior {
-        Some((o, _)) => Some(o),
-        None if seed.is_some() => None,
-        None => Some(eroded_body_centre(hull, &hull_grid, p, frame)?),
-    };
+    let (body_origin, bframe, body_fill) = body_pose(hull, &hull_grid, p, prior, seed, frame)?;
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
-    let (body_origin, bframe, body_fill) = match seed {
-        Some(sd) => {
-            let local = fit_body_template(hull, &hull_grid, p, sd.0.0, None, Some(sd.0));
-            if local.2 >= sd.1 - SEED_FILL_DROP {
-                local
-            } else {
-                let start = match core_centre {
-                    Some(c) => c,
-                    None => eroded_body_centre(hull, &hull_grid, p, frame)?,
-                };
-                let full = fit_body_template(hull, &hull_grid, p, start, None, None);
-                if full.2 > local.2 { full } else { local }
-            }
-        }
-        None => {
-            let start = core_centre.expect("computed above when there is no seed");
-            fit_body_template(hull, &hull_grid, p, start, prior, None)
-        }
-    };
     let fwd: Vector3<f64> = bframe.column(0).into();
     let inside: Vec<bool> = all
         .iter()

@@ -99,11 +99,18 @@ impl Mask {
     }
 }
 
-/// Summed-area table of a mask: O(1) count of foreground pixels in any rectangle.
+/// Summed-area table of a mask: O(1) count of foreground pixels in any rectangle. The
+/// table covers only the bounding box of the foreground (counts outside it are zero), so
+/// building it costs the silhouette's extent, not the image's.
 #[derive(Debug, Clone)]
 pub struct Integral {
     w: usize,
     h: usize,
+    /// Bounding box of the foreground: first column and row, width and height.
+    c0: usize,
+    r0: usize,
+    bw: usize,
+    bh: usize,
     s: Vec<u32>,
 }
 
@@ -111,30 +118,50 @@ impl Integral {
     /// Builds the table.
     pub fn new(m: &Mask) -> Self {
         let (w, h) = (m.width as usize, m.height as usize);
-        let mut s = vec![0u32; (w + 1) * (h + 1)];
-        for r in 0..h {
-            let mut row = 0u32;
-            for c in 0..w {
-                row += u32::from(m.data[r * w + c]);
-                s[(r + 1) * (w + 1) + c + 1] = s[r * (w + 1) + c + 1] + row;
+        let (mut c0, mut c1, mut r0, mut r1) = (w, 0, h, 0);
+        for (r, row) in m.data.chunks(w.max(1)).enumerate() {
+            if let (Some(a), Some(b)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x))
+            {
+                c0 = c0.min(a);
+                c1 = c1.max(b + 1);
+                r0 = r0.min(r);
+                r1 = r1.max(r + 1);
             }
         }
-        Self { w, h, s }
+        let (bw, bh) = (c1.saturating_sub(c0), r1.saturating_sub(r0));
+        let mut s = vec![0u32; (bw + 1) * (bh + 1)];
+        for r in 0..bh {
+            let mut row = 0u32;
+            for c in 0..bw {
+                row += u32::from(m.data[(r + r0) * w + c + c0]);
+                s[(r + 1) * (bw + 1) + c + 1] = s[r * (bw + 1) + c + 1] + row;
+            }
+        }
+        Self {
+            w,
+            h,
+            c0,
+            r0,
+            bw,
+            bh,
+            s,
+        }
     }
 
     /// Foreground pixels in columns `c0..c1` and rows `r0..r1` (clipped to the image).
     pub fn count(&self, c0: i64, c1: i64, r0: i64, r1: i64) -> u32 {
-        let cl = |v: i64, hi: usize| v.clamp(0, hi as i64) as usize;
+        // clip to the foreground's bounding box, in its own coordinates
+        let cl = |v: i64, off: usize, hi: usize| (v - off as i64).clamp(0, hi as i64) as usize;
         let (c0, c1, r0, r1) = (
-            cl(c0, self.w),
-            cl(c1, self.w),
-            cl(r0, self.h),
-            cl(r1, self.h),
+            cl(c0, self.c0, self.bw),
+            cl(c1, self.c0, self.bw),
+            cl(r0, self.r0, self.bh),
+            cl(r1, self.r0, self.bh),
         );
         if c1 <= c0 || r1 <= r0 {
             return 0;
         }
-        let i = |r: usize, c: usize| self.s[r * (self.w + 1) + c];
+        let i = |r: usize, c: usize| self.s[r * (self.bw + 1) + c];
         i(r1, c1) + i(r0, c0) - i(r0, c1) - i(r1, c0)
     }
 
@@ -309,16 +336,31 @@ mod tests {
 
     #[test]
     fn integral_counts_match_brute_force() {
-        let m = Mask::from_fn(37, 23, |i| (i * 7919) % 5 < 2);
-        let s = Integral::new(&m);
-        for &(c0, c1, r0, r1) in &[(0, 37, 0, 23), (3, 9, 4, 20), (-5, 4, 10, 40), (8, 8, 0, 5)] {
-            let mut n = 0;
-            for r in r0..r1 {
-                for c in c0..c1 {
-                    n += u32::from(m.get(c, r));
+        let full = Mask::from_fn(37, 23, |i| (i * 7919) % 5 < 2);
+        // the same pattern confined to columns 5..30 and rows 3..17 (a cropped table)
+        let boxed = Mask::from_fn(37, 23, |i| {
+            let (c, r) = (i % 37, i / 37);
+            (5..30).contains(&c) && (3..17).contains(&r) && (i * 7919) % 5 < 2
+        });
+        let empty = Mask::from_fn(37, 23, |_| false);
+        for m in [&full, &boxed, &empty] {
+            let s = Integral::new(m);
+            for &(c0, c1, r0, r1) in &[
+                (0, 37, 0, 23),
+                (3, 9, 4, 20),
+                (-5, 4, 10, 40),
+                (8, 8, 0, 5),
+                (20, 45, -3, 9),
+                (29, 31, 16, 18),
+            ] {
+                let mut n = 0;
+                for r in r0..r1 {
+                    for c in c0..c1 {
+                        n += u32::from(m.get(c, r));
+                    }
                 }
+                assert_eq!(s.count(c0, c1, r0, r1), n, "{c0} {c1} {r0} {r1}");
             }
-            assert_eq!(s.count(c0, c1, r0, r1), n);
         }
     }
 
