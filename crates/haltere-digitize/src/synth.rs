@@ -125,6 +125,59 @@ impl ModelInsect {
         }
     }
 
+    /// This body shape carrying the wing planform `wing_length_m`, `area_m2` (mean chord
+    /// S / R), `r1_hat`, `r2_hat` (Ellington 1984), with the body, hinge and wing thickness
+    /// scaled by the ratio of wing lengths (geometric similarity), so the body keeps its
+    /// proportion to the wing that the segmentation settings of
+    /// [`crate::pipeline::DigitizeParams::for_model`] scale with. Errors name a value out of
+    /// range: lengths positive, 0 < r1_hat < 1, and r1_hat < r2_hat < sqrt(r1_hat) (the
+    /// chord is a beta distribution of mean r1_hat and variance r2_hat^2 - r1_hat^2, which
+    /// must lie between 0 and r1_hat (1 - r1_hat)).
+    pub fn with_planform(
+        &self,
+        name: &str,
+        wing_length_m: f64,
+        area_m2: f64,
+        r1_hat: f64,
+        r2_hat: f64,
+    ) -> Result<Self, DigitizeError> {
+        crate::error::positive("wing length_m", wing_length_m)?;
+        crate::error::positive("wing area_m2", area_m2)?;
+        if !(r1_hat > 0.0 && r1_hat < 1.0) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r1_hat",
+                value: r1_hat,
+                allowed: "(0, 1)",
+            });
+        }
+        if !(r2_hat > r1_hat && r2_hat * r2_hat < r1_hat) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r2_hat",
+                value: r2_hat,
+                allowed: "(r1_hat, sqrt(r1_hat))",
+            });
+        }
+        let k = wing_length_m / self.wing_length_m;
+        let scale = |e: &Ellipsoid| Ellipsoid {
+            centre_body_m: e.centre_body_m.map(|x| x * k),
+            semi_axes_m: e.semi_axes_m.map(|x| x * k),
+        };
+        Ok(Self {
+            name: name.to_string(),
+            head: scale(&self.head),
+            thorax: scale(&self.thorax),
+            abdomen: scale(&self.abdomen),
+            hinge_body_m: self.hinge_body_m.map(|x| x * k),
+            wing_length_m,
+            mean_chord_m: area_m2 / wing_length_m,
+            r1_hat,
+            r2_hat,
+            wing_thickness_m: self.wing_thickness_m * k,
+            body_angle_rad: self.body_angle_rad,
+            stroke_plane_rad: self.stroke_plane_rad,
+        })
+    }
+
     /// By name: `drosophila-male` (or `drosophila`) and `calliphora`.
     pub fn by_name(name: &str) -> Result<Self, DigitizeError> {
         match name {
@@ -729,6 +782,28 @@ fn gaussian_blur(img: &[f32], w: usize, sigma: f64) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A planform out of range is refused with the value named; a valid one keeps the
+    /// body-to-wing proportions (thorax semi-axis / R unchanged).
+    #[test]
+    fn with_planform_checks_and_scales() {
+        let t = ModelInsect::drosophila();
+        let m = t
+            .with_planform("big", 2.0 * t.wing_length_m, 3e-6, 0.5, 0.56)
+            .expect("valid");
+        assert!(
+            (m.thorax.semi_axes_m[0] / m.wing_length_m - t.thorax.semi_axes_m[0] / t.wing_length_m)
+                .abs()
+                < 1e-15
+        );
+        for (r1, r2) in [(0.5, 0.45), (0.5, 0.75), (1.2, 1.3), (0.0, 0.1)] {
+            assert!(matches!(
+                t.with_planform("x", 2e-3, 1e-6, r1, r2),
+                Err(DigitizeError::BadParameter { .. })
+            ));
+        }
+        assert!(t.with_planform("x", -1.0, 1e-6, 0.5, 0.56).is_err());
+    }
 
     /// The beta chord integrates to the mean chord (S = c R) and has first and second
     /// area moments r1hat and r2hat (Ellington 1984 definitions).

@@ -46,7 +46,8 @@ struct RunArgs {
     /// DLT coefficients, DLTdv/easyWand layout: 11 rows, one column per camera.
     #[arg(long)]
     calibration: Option<PathBuf>,
-    /// Morphology prior (body template, wing planform): drosophila-male or calliphora.
+    /// Morphology prior: a flight vehicle (embedded name or path), whose wing planform and
+    /// size the body template and wing plate take.
     #[arg(long, default_value = "drosophila-male")]
     vehicle: String,
     /// Voxel edge in m (default: one pixel footprint at the insect).
@@ -68,7 +69,8 @@ struct RunArgs {
 
 #[derive(clap::Args)]
 struct SynthArgs {
-    /// Model insect: drosophila-male or calliphora.
+    /// Model insect: a flight vehicle (embedded name or path), whose wing planform and size
+    /// the rendered insect takes.
     #[arg(long, default_value = "drosophila-male")]
     vehicle: String,
     /// Prescribed kinematics: drosophila-hover or calliphora-forward (default: the
@@ -120,6 +122,23 @@ pub fn run(args: &Args) -> Result<()> {
     }
 }
 
+/// The model insect of a flight vehicle (embedded name or path): the wing planform (R,
+/// area, r1_hat, r2_hat) from the vehicle file, on the body shape of the Calliphora model
+/// for a vehicle named calliphora* and of the Drosophila model otherwise, scaled to the
+/// vehicle's wing length (see [`ModelInsect::with_planform`]). The vehicle's hovering
+/// angle and stroke plane are model conventions of the flight model, not the pose the
+/// cameras see, so the body angle and stroke plane stay the template's.
+fn model_for(vehicle: &str) -> Result<ModelInsect> {
+    let v = haltere_flight::Vehicle::load(vehicle)?;
+    let template = if v.spec.name.starts_with("calliphora") {
+        ModelInsect::calliphora()
+    } else {
+        ModelInsect::drosophila()
+    };
+    let w = &v.spec.wing;
+    Ok(template.with_planform(&v.spec.name, w.length_m, w.area_m2, w.r1_hat, w.r2_hat)?)
+}
+
 fn kinematics_for(model: &ModelInsect, name: Option<&str>) -> Result<Kinematics> {
     Ok(match name {
         Some("drosophila-hover") => Kinematics::drosophila_hover(),
@@ -133,7 +152,7 @@ fn kinematics_for(model: &ModelInsect, name: Option<&str>) -> Result<Kinematics>
 }
 
 fn synth(a: &SynthArgs) -> Result<()> {
-    let model = ModelInsect::by_name(&a.vehicle)?;
+    let model = model_for(&a.vehicle)?;
     let kin = kinematics_for(&model, a.kinematics.as_deref())?;
     if a.frames == 0 {
         bail!("--frames must be at least 1");
@@ -246,7 +265,7 @@ fn digitize(a: &RunArgs) -> Result<()> {
             out.display()
         );
     }
-    let model = ModelInsect::by_name(&a.vehicle)?;
+    let model = model_for(&a.vehicle)?;
     let dlt = read_dlt_csv(
         &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
     )?;
@@ -341,4 +360,32 @@ fn score_cmd(a: &ScoreArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The model takes the vehicle file's planform (mean chord = S / R) and scales the
+    /// template body by the wing-length ratio: checked for the female Drosophila, whose
+    /// R = 2.355 mm differs from the template's 2.12 mm; an unknown vehicle is an error.
+    #[test]
+    fn model_takes_the_vehicle_planform() {
+        let v = haltere_flight::Vehicle::load("drosophila-female").expect("embedded");
+        let m = model_for("drosophila-female").expect("model");
+        let t = ModelInsect::drosophila();
+        let w = &v.spec.wing;
+        assert_eq!(m.wing_length_m, w.length_m);
+        assert!((m.mean_chord_m - w.area_m2 / w.length_m).abs() < 1e-15);
+        assert_eq!((m.r1_hat, m.r2_hat), (w.r1_hat, w.r2_hat));
+        let k = w.length_m / t.wing_length_m;
+        for (a, b) in m.thorax.semi_axes_m.iter().zip(t.thorax.semi_axes_m) {
+            assert!((a - k * b).abs() < 1e-15);
+        }
+        assert_eq!(
+            model_for("calliphora").expect("model").wing_length_m,
+            9.4e-3
+        );
+        assert!(model_for("no-such-fly").is_err());
+    }
 }
