@@ -524,9 +524,12 @@ mod tests {
     /// Noisy synthetic record (2 deg white noise, 10 beats at 213 Hz sampled at 7002 Hz)
     /// averaged and fitted: each parameter within 4 of its reported standard errors of the
     /// truth (a 4-sigma band, so the test checks the uncertainty too) and R^2 > 0.9.
-    fn recover(truth: Program, kind: ProgramKind, phase_params: &[usize]) -> Fit {
+    /// `truth` sampled at 7002 Hz over 10.5 beats at 213 Hz with 2 deg white noise
+    /// (seeded), cut into beats at the downward crossings of a cosine stroke and averaged
+    /// into 64 phase bins.
+    fn noisy_average(truth: &Program, seed: u64) -> crate::tsa::Averaged {
         let (f, fs) = (213.0, 7002.0);
-        let mut rng = StdRng::seed_from_u64(7);
+        let mut rng = StdRng::seed_from_u64(seed);
         let noise = Normal::new(0.0, 2f64.to_radians()).expect("valid sigma");
         let t: Vec<f64> = (0..(fs / f * 10.5) as usize)
             .map(|i| i as f64 / fs)
@@ -540,7 +543,11 @@ mod tests {
             .map(|t| truth.eval(f, *t) + noise.sample(&mut rng))
             .collect();
         let c = downward_crossings(&t, &stroke).expect("long enough");
-        let a = average(&t, &y, &c, 64).expect("enough beats");
+        average(&t, &y, &c, 64).expect("enough beats")
+    }
+
+    fn recover(truth: Program, kind: ProgramKind, phase_params: &[usize]) -> Fit {
+        let a = noisy_average(&truth, 7);
         let r = fit(kind, &a.absolute_phase_rad(), &a.mean).expect("fit");
         let (tp, fp) = (truth.params(), r.program.params());
         for k in 0..tp.len() {
@@ -625,22 +632,7 @@ mod tests {
             psi_c_rad: 1.2,
             offset_rad: 40f64.to_radians(),
         };
-        let (f, fs) = (213.0, 7002.0);
-        let mut rng = StdRng::seed_from_u64(3);
-        let noise = Normal::new(0.0, 2f64.to_radians()).expect("valid sigma");
-        let t: Vec<f64> = (0..(fs / f * 10.5) as usize)
-            .map(|i| i as f64 / fs)
-            .collect();
-        let stroke: Vec<f64> = t
-            .iter()
-            .map(|t| (2.0 * std::f64::consts::PI * f * t).cos())
-            .collect();
-        let y: Vec<f64> = t
-            .iter()
-            .map(|t| truth.eval(f, *t) + noise.sample(&mut rng))
-            .collect();
-        let c = downward_crossings(&t, &stroke).expect("long enough");
-        let a = average(&t, &y, &c, 64).expect("enough beats");
+        let a = noisy_average(&truth, 3);
         let r = fit(ProgramKind::Eq23, &a.absolute_phase_rad(), &a.mean).expect("fit");
         println!(
             "Eq23: R^2 = {:.5}, rms = {:.3} deg",

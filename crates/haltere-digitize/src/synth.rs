@@ -67,30 +67,17 @@ impl ModelInsect {
     /// 2.4 mm long; beta0 = 0 (MODEL.md sec 10); body angle 45 deg (a representative hover
     /// posture; the dissertation's chi is ambiguous, MODEL.md sec 1).
     pub fn drosophila() -> Self {
-        let mm = 1e-3;
-        Self {
-            name: "drosophila-male".into(),
-            head: Ellipsoid {
-                centre_body_m: [0.95 * mm, 0.0, 0.0],
-                semi_axes_m: [0.22 * mm, 0.32 * mm, 0.25 * mm],
-            },
-            thorax: Ellipsoid {
-                centre_body_m: [0.35 * mm, 0.0, 0.0],
-                semi_axes_m: [0.45 * mm, 0.33 * mm, 0.36 * mm],
-            },
-            abdomen: Ellipsoid {
-                centre_body_m: [-0.55 * mm, 0.0, 0.05 * mm],
-                semi_axes_m: [0.65 * mm, 0.33 * mm, 0.33 * mm],
-            },
-            hinge_body_m: [0.45 * mm, 0.25 * mm, -0.22 * mm],
-            wing_length_m: 2.12 * mm,
-            mean_chord_m: 0.7 * mm,
-            r1_hat: 0.49,
-            r2_hat: 0.55,
-            wing_thickness_m: 0.02 * mm,
-            body_angle_rad: 45f64.to_radians(),
-            stroke_plane_rad: 0.0,
-        }
+        Self::from_mm(
+            "drosophila-male",
+            [
+                ([0.95, 0.0, 0.0], [0.22, 0.32, 0.25]),
+                ([0.35, 0.0, 0.0], [0.45, 0.33, 0.36]),
+                ([-0.55, 0.0, 0.05], [0.65, 0.33, 0.33]),
+            ],
+            [0.45, 0.25, -0.22],
+            [2.12, 0.7, 0.02],
+            [45.0, 0.0],
+        )
     }
 
     /// Calliphorid blowfly in forward flight: wing length 9.5 mm and mean chord 3.0 mm
@@ -99,29 +86,47 @@ impl ModelInsect {
     /// dissertation's straight-and-level 19.5-21.4 deg, published.toml `[digitization]`),
     /// body angle 30 deg.
     pub fn calliphora() -> Self {
-        let mm = 1e-3;
+        Self::from_mm(
+            "calliphora",
+            [
+                ([4.0, 0.0, 0.0], [1.0, 1.6, 1.3]),
+                ([1.4, 0.0, 0.0], [1.9, 1.6, 1.7]),
+                ([-2.5, 0.0, 0.2], [2.6, 1.7, 1.5]),
+            ],
+            [1.8, 1.1, -1.0],
+            [9.5, 3.0, 0.08],
+            [30.0, 20.0],
+        )
+    }
+
+    /// A model with r1hat = 0.49, r2hat = 0.55 from lengths in mm: (centre, semi-axes) of
+    /// head, thorax and abdomen; the right hinge; wing length, mean chord and wing
+    /// thickness; and angles in deg: body angle, stroke plane.
+    fn from_mm(
+        name: &str,
+        parts: [([f64; 3], [f64; 3]); 3],
+        hinge: [f64; 3],
+        [r, chord, thickness]: [f64; 3],
+        [body_deg, beta_deg]: [f64; 2],
+    ) -> Self {
+        let m = |v: [f64; 3]| v.map(|x| x * 1e-3);
+        let [head, thorax, abdomen] = parts.map(|(c, a)| Ellipsoid {
+            centre_body_m: m(c),
+            semi_axes_m: m(a),
+        });
         Self {
-            name: "calliphora".into(),
-            head: Ellipsoid {
-                centre_body_m: [4.0 * mm, 0.0, 0.0],
-                semi_axes_m: [1.0 * mm, 1.6 * mm, 1.3 * mm],
-            },
-            thorax: Ellipsoid {
-                centre_body_m: [1.4 * mm, 0.0, 0.0],
-                semi_axes_m: [1.9 * mm, 1.6 * mm, 1.7 * mm],
-            },
-            abdomen: Ellipsoid {
-                centre_body_m: [-2.5 * mm, 0.0, 0.2 * mm],
-                semi_axes_m: [2.6 * mm, 1.7 * mm, 1.5 * mm],
-            },
-            hinge_body_m: [1.8 * mm, 1.1 * mm, -mm],
-            wing_length_m: 9.5 * mm,
-            mean_chord_m: 3.0 * mm,
+            name: name.into(),
+            head,
+            thorax,
+            abdomen,
+            hinge_body_m: m(hinge),
+            wing_length_m: r * 1e-3,
+            mean_chord_m: chord * 1e-3,
             r1_hat: 0.49,
             r2_hat: 0.55,
-            wing_thickness_m: 0.08 * mm,
-            body_angle_rad: 30f64.to_radians(),
-            stroke_plane_rad: 20f64.to_radians(),
+            wing_thickness_m: thickness * 1e-3,
+            body_angle_rad: body_deg.to_radians(),
+            stroke_plane_rad: beta_deg.to_radians(),
         }
     }
 
