@@ -8,6 +8,8 @@
 //! the body or from the previous frame's wing centroids, so left/right identity is kept.
 //! Body centroid and long axis come from a principal component analysis of the body voxels.
 
+use std::collections::HashMap;
+
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -308,9 +310,16 @@ fn fit_body_template(
     let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
     let shell = shell_points(&p.body_ellipsoids, 3.0 * h);
     let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
-    let score = |g: &Vector3<f64>, d: &Vector3<f64>| {
-        let b = frame_from_axis(d, &right_hint);
-        template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+    // Scores already computed, by origin (to 1e-12 m) and axis (to 1e-12): the descents
+    // re-try the pose they just left, and descents from neighbouring starts meet. The
+    // score is a pure function of the pose, so this changes nothing but the work.
+    let mut seen: HashMap<[i64; 6], f64> = HashMap::new();
+    let mut score = |g: &Vector3<f64>, d: &Vector3<f64>| {
+        let key = [g.x, g.y, g.z, d.x, d.y, d.z].map(|x| (x * 1e12).round() as i64);
+        *seen.entry(key).or_insert_with(|| {
+            let b = frame_from_axis(d, &right_hint);
+            template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+        })
     };
     // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
     // coarse template; the origin matters because the centroid is pulled by the wings.
