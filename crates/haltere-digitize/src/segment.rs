@@ -376,19 +376,29 @@ fn fit_body_template(
         }
     }
     cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-    cands.truncate(3);
+    // Seeded from the previous frame (a body moves a fraction of a voxel and turns well
+    // under 0.02 rad in 1/7002 s), the best start is already within the fine steps'
+    // reach: one start, fine steps only. A failure shows as a fill drop and sends the
+    // caller to the full search (see `SEED_FILL_DROP`).
+    let steps: &[(f64, f64)] = &[
+        (0.08, 6.0 * h),
+        (0.04, 3.0 * h),
+        (0.02, 1.5 * h),
+        (0.01, 0.75 * h),
+        (0.005, 0.4 * h),
+    ];
+    let (steps, starts) = if seed.is_some() && prior_axis.is_none() {
+        (&steps[2..], 1)
+    } else {
+        (steps, 3)
+    };
+    cands.truncate(starts);
     // Stage 2: coordinate descent from the best few, full template and shell.
     let mut best_all = (f64::MIN, start, fwd_hint);
     for (_, g0, d0) in cands {
         let (mut g, mut best_d) = (g0, d0);
         let mut best = score(&g, &best_d);
-        for &(ang, mv) in &[
-            (0.08, 6.0 * h),
-            (0.04, 3.0 * h),
-            (0.02, 1.5 * h),
-            (0.01, 0.75 * h),
-            (0.005, 0.4 * h),
-        ] {
+        for &(ang, mv) in steps {
             for _ in 0..10 {
                 let mut improved = false;
                 let b = frame_from_axis(&best_d, &right_hint);
