@@ -130,19 +130,6 @@ pub fn run(args: &Args) -> Result<()> {
         beats,
         wings,
     };
-    if let Some(path) = &a.toml {
-        let k = match a.wing.as_str() {
-            "right" => 0,
-            "left" => 1,
-            other => bail!("--wing {other:?}: expected right or left"),
-        };
-        let base = Vehicle::load(&a.vehicle)?;
-        let [stroke, _, pitch] = [0, 1, 2].map(|i| &block.wings[k].fits[i].fit);
-        let text = vehicle_block(&base.spec, block.freq_hz, stroke, pitch)
-            .with_context(|| format!("{} wing fits as kinematics of {}", a.wing, base.source))?;
-        crate::output::write_new_file(path, &text, a.force)?;
-        eprintln!("wrote {}", path.display());
-    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&block)?);
     } else {
@@ -169,6 +156,20 @@ pub fn run(args: &Args) -> Result<()> {
                 }
             }
         }
+    }
+    // after the fits are shown, so that an out-of-range fit is seen along with the error
+    if let Some(path) = &a.toml {
+        let k = match a.wing.as_str() {
+            "right" => 0,
+            "left" => 1,
+            other => bail!("--wing {other:?}: expected right or left"),
+        };
+        let base = Vehicle::load(&a.vehicle)?;
+        let [stroke, _, pitch] = [0, 1, 2].map(|i| &block.wings[k].fits[i].fit);
+        let text = vehicle_block(&base.spec, block.freq_hz, stroke, pitch)
+            .with_context(|| format!("{} wing fits as kinematics of {}", a.wing, base.source))?;
+        crate::output::write_new_file(path, &text, a.force)?;
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }
