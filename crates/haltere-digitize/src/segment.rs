@@ -11,6 +11,7 @@
 use std::collections::HashMap;
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::DigitizeError;
@@ -359,22 +360,28 @@ fn fit_body_template(
         .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
         .fold(f64::MAX, f64::min)
         .max(2.0 * h);
-    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
-    for d in &dirs {
-        let b = frame_from_axis(d, &right_hint);
-        let base = match prior {
-            Some((o, _)) => o,
-            None => start - b * tpl_mean,
-        };
-        for i in -1..=1 {
-            for j in -1..=1 {
-                for k in -1..=1 {
-                    let g = base + Vector3::new(i as f64, j as f64, k as f64) * reach;
-                    cands.push((template_fill(hull, grid, &coarse, &g, &b), g, *d));
-                }
-            }
-        }
-    }
+    // in parallel over directions (the full search's 300 directions are most of a
+    // first-in-block frame's cost); collected in order, so the result is the serial one
+    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = dirs
+        .par_iter()
+        .flat_map_iter(|d| {
+            let b = frame_from_axis(d, &right_hint);
+            let base = match prior {
+                Some((o, _)) => o,
+                None => start - b * tpl_mean,
+            };
+            let coarse = &coarse;
+            (0..27).map(move |n| {
+                let off = Vector3::new(
+                    (n / 9) as f64 - 1.0,
+                    ((n / 3) % 3) as f64 - 1.0,
+                    (n % 3) as f64 - 1.0,
+                );
+                let g = base + off * reach;
+                (template_fill(hull, grid, coarse, &g, &b), g, *d)
+            })
+        })
+        .collect();
     cands.sort_by(|a, b| b.0.total_cmp(&a.0));
     // Seeded from the previous frame (a body moves a fraction of a voxel and turns well
     // under 0.02 rad in 1/7002 s), the best start is already within the fine steps'
