@@ -663,15 +663,24 @@ fn segment_impl(
     let (body_origin, bframe, body_fill) = body_pose(hull, &hull_grid, p, prior, seed, frame)?;
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
     let fwd: Vector3<f64> = bframe.column(0).into();
+    // No point farther from the origin than every grown ellipsoid reaches can be inside:
+    // most hull voxels (the wings') are rejected on that distance alone.
+    let reach_m = p
+        .body_ellipsoids
+        .iter()
+        .map(|e| {
+            Vector3::from(e.centre_body_m).norm()
+                + e.semi_axes_m.iter().fold(0.0, |m: f64, a| m.max(*a)) * 1.1
+                + hull.voxel_m
+        })
+        .fold(0.0, f64::max);
+    let bt = bframe.transpose();
     let inside: Vec<bool> = all
         .iter()
         .map(|x| {
-            in_body(
-                &p.body_ellipsoids,
-                &(bframe.transpose() * (x - body_origin)),
-                1.1,
-                hull.voxel_m,
-            )
+            let d = x - body_origin;
+            d.norm_squared() <= reach_m * reach_m
+                && in_body(&p.body_ellipsoids, &(bt * d), 1.1, hull.voxel_m)
         })
         .collect();
     let body: Vec<Vector3<f64>> = all
