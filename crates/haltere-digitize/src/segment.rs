@@ -8,7 +8,10 @@
 //! the body or from the previous frame's wing centroids, so left/right identity is kept.
 //! Body centroid and long axis come from a principal component analysis of the body voxels.
 
+use std::collections::HashMap;
+
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::DigitizeError;
@@ -110,7 +113,59 @@ fn add(a: &[i32; 3], b: &[i32; 3]) -> [i32; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// Voxels of `set` all of whose 6-neighbours are in `grid`.
+/// City-block (L1) distance, in voxels, from each cell of `grid` to the nearest empty
+/// cell (0 on empty cells; cells beyond the grid count as empty). `erosion_voxels` passes of
+/// 6-neighbour erosion keep exactly the voxels deeper than the pass count, since k-fold
+/// erosion by the 6-neighbour cross is erosion by the L1 ball of radius k; two raster
+/// passes (Rosenfeld and Pfaltz 1966, J ACM 13:471) give the exact L1 distance, in place of
+/// k passes each rebuilding the occupancy grid.
+fn l1_depth(grid: &Grid) -> Vec<u16> {
+    let [nx, ny, nz] = grid.dim;
+    let (sx, sy) = (ny * nz, nz);
+    let mut d: Vec<u16> = grid
+        .bits
+        .iter()
+        .map(|&b| if b { u16::MAX } else { 0 })
+        .collect();
+    for x in 0..nx {
+        for y in 0..ny {
+            for z in 0..nz {
+                let i = x * sx + y * sy + z;
+                if d[i] == 0 {
+                    continue;
+                }
+                let m = [
+                    if x > 0 { d[i - sx] } else { 0 },
+                    if y > 0 { d[i - sy] } else { 0 },
+                    if z > 0 { d[i - 1] } else { 0 },
+                ];
+                d[i] = m.iter().min().copied().unwrap_or(0).saturating_add(1);
+            }
+        }
+    }
+    for x in (0..nx).rev() {
+        for y in (0..ny).rev() {
+            for z in (0..nz).rev() {
+                let i = x * sx + y * sy + z;
+                if d[i] == 0 {
+                    continue;
+                }
+                let m = [
+                    if x + 1 < nx { d[i + sx] } else { 0 },
+                    if y + 1 < ny { d[i + sy] } else { 0 },
+                    if z + 1 < nz { d[i + 1] } else { 0 },
+                ];
+                let via = m.iter().min().copied().unwrap_or(0).saturating_add(1);
+                d[i] = d[i].min(via);
+            }
+        }
+    }
+    d
+}
+
+/// Voxels of `set` all of whose 6-neighbours are in `grid` (one erosion pass; the direct
+/// form [`l1_depth`] is checked against).
+#[cfg(test)]
 fn erode(set: &[[i32; 3]], grid: &Grid) -> Vec<[i32; 3]> {
     set.iter()
         .filter(|v| N6.iter().all(|d| grid.get(&add(v, d))))
@@ -209,14 +264,27 @@ fn template_fill(
     b: &Matrix3<f64>,
 ) -> f64 {
     let h = hull.voxel_m;
-    let hit = tpl
-        .iter()
-        .filter(|q| {
-            let v = (g + b * *q - hull.origin_m) / h;
-            grid.get(&[v.x.floor() as i32, v.y.floor() as i32, v.z.floor() as i32])
-        })
-        .count();
+    // grid coordinates (voxel index less the grid's corner) of body point q: a q + t
+    let a = b / h;
+    let t = (g - hull.origin_m) / h - Vector3::from(grid.lo.map(f64::from));
+    let [n0, n1, n2] = grid.dim;
+    let mut hit = 0usize;
+    for q in tpl {
+        let v = a * q + t;
+        let (x, y, z) = (floor_i32(v.x), floor_i32(v.y), floor_i32(v.z));
+        // one unsigned comparison per axis rejects both sides of the grid
+        if (x as u32 as usize) < n0 && (y as u32 as usize) < n1 && (z as u32 as usize) < n2 {
+            hit += usize::from(grid.bits[(x as usize * n1 + y as usize) * n2 + z as usize]);
+        }
+    }
     hit as f64 / tpl.len().max(1) as f64
+}
+
+/// Floor of a finite `x` well inside the i32 range, without a libm call (truncation, one
+/// less for negative non-integers).
+fn floor_i32(x: f64) -> i32 {
+    let t = x as i32;
+    t - i32::from((t as f64) > x)
 }
 
 /// Body pose as the placement of the body template (the model's head, thorax and abdomen)
@@ -243,9 +311,16 @@ fn fit_body_template(
     let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
     let shell = shell_points(&p.body_ellipsoids, 3.0 * h);
     let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
-    let score = |g: &Vector3<f64>, d: &Vector3<f64>| {
-        let b = frame_from_axis(d, &right_hint);
-        template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+    // Scores already computed, by origin (to 1e-12 m) and axis (to 1e-12): the descents
+    // re-try the pose they just left, and descents from neighbouring starts meet. The
+    // score is a pure function of the pose, so this changes nothing but the work.
+    let mut seen: HashMap<[i64; 6], f64> = HashMap::new();
+    let mut score = |g: &Vector3<f64>, d: &Vector3<f64>| {
+        let key = [g.x, g.y, g.z, d.x, d.y, d.z].map(|x| (x * 1e12).round() as i64);
+        *seen.entry(key).or_insert_with(|| {
+            let b = frame_from_axis(d, &right_hint);
+            template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
+        })
     };
     // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
     // coarse template; the origin matters because the centroid is pulled by the wings.
@@ -285,36 +360,52 @@ fn fit_body_template(
         .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
         .fold(f64::MAX, f64::min)
         .max(2.0 * h);
-    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
-    for d in &dirs {
-        let b = frame_from_axis(d, &right_hint);
-        let base = match prior {
-            Some((o, _)) => o,
-            None => start - b * tpl_mean,
-        };
-        for i in -1..=1 {
-            for j in -1..=1 {
-                for k in -1..=1 {
-                    let g = base + Vector3::new(i as f64, j as f64, k as f64) * reach;
-                    cands.push((template_fill(hull, grid, &coarse, &g, &b), g, *d));
-                }
-            }
-        }
-    }
+    // in parallel over directions (the full search's 300 directions are most of a
+    // first-in-block frame's cost); collected in order, so the result is the serial one
+    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = dirs
+        .par_iter()
+        .flat_map_iter(|d| {
+            let b = frame_from_axis(d, &right_hint);
+            let base = match prior {
+                Some((o, _)) => o,
+                None => start - b * tpl_mean,
+            };
+            let coarse = &coarse;
+            (0..27).map(move |n| {
+                let off = Vector3::new(
+                    (n / 9) as f64 - 1.0,
+                    ((n / 3) % 3) as f64 - 1.0,
+                    (n % 3) as f64 - 1.0,
+                );
+                let g = base + off * reach;
+                (template_fill(hull, grid, coarse, &g, &b), g, *d)
+            })
+        })
+        .collect();
     cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-    cands.truncate(3);
+    // Seeded from the previous frame (a body moves a fraction of a voxel and turns well
+    // under 0.02 rad in 1/7002 s), the best start is already within the fine steps'
+    // reach: one start, fine steps only. A failure shows as a fill drop and sends the
+    // caller to the full search (see `SEED_FILL_DROP`).
+    let steps: &[(f64, f64)] = &[
+        (0.08, 6.0 * h),
+        (0.04, 3.0 * h),
+        (0.02, 1.5 * h),
+        (0.01, 0.75 * h),
+        (0.005, 0.4 * h),
+    ];
+    let (steps, starts) = if seed.is_some() && prior_axis.is_none() {
+        (&steps[2..], 1)
+    } else {
+        (steps, 3)
+    };
+    cands.truncate(starts);
     // Stage 2: coordinate descent from the best few, full template and shell.
     let mut best_all = (f64::MIN, start, fwd_hint);
     for (_, g0, d0) in cands {
         let (mut g, mut best_d) = (g0, d0);
         let mut best = score(&g, &best_d);
-        for &(ang, mv) in &[
-            (0.08, 6.0 * h),
-            (0.04, 3.0 * h),
-            (0.02, 1.5 * h),
-            (0.01, 0.75 * h),
-            (0.005, 0.4 * h),
-        ] {
+        for &(ang, mv) in steps {
             for _ in 0..10 {
                 let mut improved = false;
                 let b = frame_from_axis(&best_d, &right_hint);
@@ -443,21 +534,22 @@ fn eroded_body_centre(
     p: &SegmentParams,
     frame: usize,
 ) -> Result<Vector3<f64>, DigitizeError> {
-    let grid = Grid::new(&hull.voxels, 1);
-    let mut core = hull.voxels.clone();
-    let mut g = grid;
-    for _ in 0..p.erosion_voxels {
-        core = erode(&core, &g);
-        if core.is_empty() {
-            return Err(DigitizeError::Frame {
-                frame,
-                reason: format!(
-                    "nothing survives {} erosion passes: no body found",
-                    p.erosion_voxels
-                ),
-            });
-        }
-        g = Grid::new(&core, 1);
+    let depth = l1_depth(hull_grid);
+    let k = p.erosion_voxels.min(u16::MAX as usize - 1) as u16;
+    let core: Vec<[i32; 3]> = hull
+        .voxels
+        .iter()
+        .filter(|v| hull_grid.index(v).is_some_and(|i| depth[i] > k))
+        .copied()
+        .collect();
+    if core.is_empty() {
+        return Err(DigitizeError::Frame {
+            frame,
+            reason: format!(
+                "nothing survives {} erosion passes: no body found",
+                p.erosion_voxels
+            ),
+        });
     }
     let core = largest_component(&core);
     // Dilate back by erosion + 1 passes, inside the hull.
@@ -495,6 +587,66 @@ fn eroded_body_centre(
     Ok(mean_cov(&body).0)
 }
 
+/// The body template's pose (origin, frame, fill) in a non-empty hull: from `prior`
+/// (axis fixed), from `seed` (local search, full search if the fill drops), or by the full
+/// search from the eroded core.
+fn body_pose(
+    hull: &Hull,
+    hull_grid: &Grid,
+    p: &SegmentParams,
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<(Vector3<f64>, Matrix3<f64>, f64), DigitizeError> {
+    // With the body pose known from neighbouring frames the template search starts there,
+    // and the eroded core (only a starting point) is not needed. A seeded search starts at
+    // the seed; the eroded core is then needed only if the local fit falls short and the
+    // full search runs.
+    let core_centre = match prior {
+        Some((o, _)) => Some(o),
+        None if seed.is_some() => None,
+        None => Some(eroded_body_centre(hull, hull_grid, p, frame)?),
+    };
+    Ok(match seed {
+        Some(sd) => {
+            let local = fit_body_template(hull, hull_grid, p, sd.0.0, None, Some(sd.0));
+            if local.2 >= sd.1 - SEED_FILL_DROP {
+                local
+            } else {
+                let start = match core_centre {
+                    Some(c) => c,
+                    None => eroded_body_centre(hull, hull_grid, p, frame)?,
+                };
+                let full = fit_body_template(hull, hull_grid, p, start, None, None);
+                if full.2 > local.2 { full } else { local }
+            }
+        }
+        None => {
+            let start = core_centre.expect("computed above when there is no seed");
+            fit_body_template(hull, hull_grid, p, start, prior, None)
+        }
+    })
+}
+
+/// The body alone, without the wing split: (template origin, body frame, template fill),
+/// by the full search or, given the previous frame's `seed`, the local one of
+/// [`segment_seeded`]; the same pose [`segment`] / [`segment_seeded`] would report, for a
+/// first pass that needs only the body.
+pub fn body_estimate(
+    hull: &Hull,
+    p: &SegmentParams,
+    seed: Option<BodySeed>,
+    frame: usize,
+) -> Result<(Vector3<f64>, Matrix3<f64>, f64), DigitizeError> {
+    if hull.voxels.is_empty() {
+        return Err(DigitizeError::Frame {
+            frame,
+            reason: "the visual hull is empty".into(),
+        });
+    }
+    body_pose(hull, &Grid::new(&hull.voxels, 1), p, None, seed, frame)
+}
+
 fn segment_impl(
     hull: &Hull,
     p: &SegmentParams,
@@ -508,35 +660,27 @@ fn segment_impl(
         return Err(fail("the visual hull is empty".into()));
     }
     let hull_grid = Grid::new(&hull.voxels, 1);
-    // With the body pose known from neighbouring frames the template search starts there,
-    // and the eroded core (only a starting point) is not needed.
-    let core_centre = match prior {
-        Some((o, _)) => o,
-        None => eroded_body_centre(hull, &hull_grid, p, frame)?,
-    };
+    let (body_origin, bframe, body_fill) = body_pose(hull, &hull_grid, p, prior, seed, frame)?;
     let all: Vec<Vector3<f64>> = hull.voxels.iter().map(|v| hull.centre(v)).collect();
-    let (body_origin, bframe, body_fill) = match seed {
-        Some(sd) => {
-            let local = fit_body_template(hull, &hull_grid, p, core_centre, None, Some(sd.0));
-            if local.2 >= sd.1 - SEED_FILL_DROP {
-                local
-            } else {
-                let full = fit_body_template(hull, &hull_grid, p, core_centre, None, None);
-                if full.2 > local.2 { full } else { local }
-            }
-        }
-        None => fit_body_template(hull, &hull_grid, p, core_centre, prior, None),
-    };
     let fwd: Vector3<f64> = bframe.column(0).into();
+    // No point farther from the origin than every grown ellipsoid reaches can be inside:
+    // most hull voxels (the wings') are rejected on that distance alone.
+    let reach_m = p
+        .body_ellipsoids
+        .iter()
+        .map(|e| {
+            Vector3::from(e.centre_body_m).norm()
+                + e.semi_axes_m.iter().fold(0.0, |m: f64, a| m.max(*a)) * 1.1
+                + hull.voxel_m
+        })
+        .fold(0.0, f64::max);
+    let bt = bframe.transpose();
     let inside: Vec<bool> = all
         .iter()
         .map(|x| {
-            in_body(
-                &p.body_ellipsoids,
-                &(bframe.transpose() * (x - body_origin)),
-                1.1,
-                hull.voxel_m,
-            )
+            let d = x - body_origin;
+            d.norm_squared() <= reach_m * reach_m
+                && in_body(&p.body_ellipsoids, &(bt * d), 1.1, hull.voxel_m)
         })
         .collect();
     let body: Vec<Vector3<f64>> = all
@@ -629,4 +773,45 @@ fn segment_impl(
         body_frame: Matrix3::from_columns(&[fwd, right, down]),
         body_fill,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two-pass L1 depth keeps after k erosions exactly what k explicit 6-neighbour
+    /// erosion passes keep (each pass on a freshly built grid), on a body-and-wings shape:
+    /// two overlapping balls with a thin slab through them.
+    #[test]
+    fn depth_threshold_equals_repeated_erosion() {
+        let mut set = Vec::new();
+        for x in -30..30i32 {
+            for y in -20..20i32 {
+                for z in -20..20i32 {
+                    let b1 = (x + 8).pow(2) + y * y + z * z <= 144;
+                    let b2 = (x - 6).pow(2) + y * y + (z - 3).pow(2) <= 81;
+                    let slab = z.abs() <= 1 && y.abs() < 18;
+                    if b1 || b2 || slab {
+                        set.push([x, y, z]);
+                    }
+                }
+            }
+        }
+        let grid = Grid::new(&set, 1);
+        let depth = l1_depth(&grid);
+        let mut core = set.clone();
+        for k in 1..=6u16 {
+            core = erode(&core, &Grid::new(&core, 1));
+            let mut by_depth: Vec<[i32; 3]> = set
+                .iter()
+                .filter(|v| grid.index(v).is_some_and(|i| depth[i] > k))
+                .copied()
+                .collect();
+            let mut want = core.clone();
+            by_depth.sort();
+            want.sort();
+            assert_eq!(by_depth, want, "after {k} passes");
+            assert!(!want.is_empty());
+        }
+    }
 }

@@ -67,30 +67,17 @@ impl ModelInsect {
     /// 2.4 mm long; beta0 = 0 (MODEL.md sec 10); body angle 45 deg (a representative hover
     /// posture; the dissertation's chi is ambiguous, MODEL.md sec 1).
     pub fn drosophila() -> Self {
-        let mm = 1e-3;
-        Self {
-            name: "drosophila-male".into(),
-            head: Ellipsoid {
-                centre_body_m: [0.95 * mm, 0.0, 0.0],
-                semi_axes_m: [0.22 * mm, 0.32 * mm, 0.25 * mm],
-            },
-            thorax: Ellipsoid {
-                centre_body_m: [0.35 * mm, 0.0, 0.0],
-                semi_axes_m: [0.45 * mm, 0.33 * mm, 0.36 * mm],
-            },
-            abdomen: Ellipsoid {
-                centre_body_m: [-0.55 * mm, 0.0, 0.05 * mm],
-                semi_axes_m: [0.65 * mm, 0.33 * mm, 0.33 * mm],
-            },
-            hinge_body_m: [0.45 * mm, 0.25 * mm, -0.22 * mm],
-            wing_length_m: 2.12 * mm,
-            mean_chord_m: 0.7 * mm,
-            r1_hat: 0.49,
-            r2_hat: 0.55,
-            wing_thickness_m: 0.02 * mm,
-            body_angle_rad: 45f64.to_radians(),
-            stroke_plane_rad: 0.0,
-        }
+        Self::from_mm(
+            "drosophila-male",
+            [
+                ([0.95, 0.0, 0.0], [0.22, 0.32, 0.25]),
+                ([0.35, 0.0, 0.0], [0.45, 0.33, 0.36]),
+                ([-0.55, 0.0, 0.05], [0.65, 0.33, 0.33]),
+            ],
+            [0.45, 0.25, -0.22],
+            [2.12, 0.7, 0.02],
+            [45.0, 0.0],
+        )
     }
 
     /// Calliphorid blowfly in forward flight: wing length 9.5 mm and mean chord 3.0 mm
@@ -99,30 +86,101 @@ impl ModelInsect {
     /// dissertation's straight-and-level 19.5-21.4 deg, published.toml `[digitization]`),
     /// body angle 30 deg.
     pub fn calliphora() -> Self {
-        let mm = 1e-3;
+        Self::from_mm(
+            "calliphora",
+            [
+                ([4.0, 0.0, 0.0], [1.0, 1.6, 1.3]),
+                ([1.4, 0.0, 0.0], [1.9, 1.6, 1.7]),
+                ([-2.5, 0.0, 0.2], [2.6, 1.7, 1.5]),
+            ],
+            [1.8, 1.1, -1.0],
+            [9.5, 3.0, 0.08],
+            [30.0, 20.0],
+        )
+    }
+
+    /// A model with r1hat = 0.49, r2hat = 0.55 from lengths in mm: (centre, semi-axes) of
+    /// head, thorax and abdomen; the right hinge; wing length, mean chord and wing
+    /// thickness; and angles in deg: body angle, stroke plane.
+    fn from_mm(
+        name: &str,
+        parts: [([f64; 3], [f64; 3]); 3],
+        hinge: [f64; 3],
+        [r, chord, thickness]: [f64; 3],
+        [body_deg, beta_deg]: [f64; 2],
+    ) -> Self {
+        let m = |v: [f64; 3]| v.map(|x| x * 1e-3);
+        let [head, thorax, abdomen] = parts.map(|(c, a)| Ellipsoid {
+            centre_body_m: m(c),
+            semi_axes_m: m(a),
+        });
         Self {
-            name: "calliphora".into(),
-            head: Ellipsoid {
-                centre_body_m: [4.0 * mm, 0.0, 0.0],
-                semi_axes_m: [1.0 * mm, 1.6 * mm, 1.3 * mm],
-            },
-            thorax: Ellipsoid {
-                centre_body_m: [1.4 * mm, 0.0, 0.0],
-                semi_axes_m: [1.9 * mm, 1.6 * mm, 1.7 * mm],
-            },
-            abdomen: Ellipsoid {
-                centre_body_m: [-2.5 * mm, 0.0, 0.2 * mm],
-                semi_axes_m: [2.6 * mm, 1.7 * mm, 1.5 * mm],
-            },
-            hinge_body_m: [1.8 * mm, 1.1 * mm, -mm],
-            wing_length_m: 9.5 * mm,
-            mean_chord_m: 3.0 * mm,
+            name: name.into(),
+            head,
+            thorax,
+            abdomen,
+            hinge_body_m: m(hinge),
+            wing_length_m: r * 1e-3,
+            mean_chord_m: chord * 1e-3,
             r1_hat: 0.49,
             r2_hat: 0.55,
-            wing_thickness_m: 0.08 * mm,
-            body_angle_rad: 30f64.to_radians(),
-            stroke_plane_rad: 20f64.to_radians(),
+            wing_thickness_m: thickness * 1e-3,
+            body_angle_rad: body_deg.to_radians(),
+            stroke_plane_rad: beta_deg.to_radians(),
         }
+    }
+
+    /// This body shape carrying the wing planform `wing_length_m`, `area_m2` (mean chord
+    /// S / R), `r1_hat`, `r2_hat` (Ellington 1984), with the body, hinge and wing thickness
+    /// scaled by the ratio of wing lengths (geometric similarity), so the body keeps its
+    /// proportion to the wing that the segmentation settings of
+    /// [`crate::pipeline::DigitizeParams::for_model`] scale with. Errors name a value out of
+    /// range: lengths positive, 0 < r1_hat < 1, and r1_hat < r2_hat < sqrt(r1_hat) (the
+    /// chord is a beta distribution of mean r1_hat and variance r2_hat^2 - r1_hat^2, which
+    /// must lie between 0 and r1_hat (1 - r1_hat)).
+    pub fn with_planform(
+        &self,
+        name: &str,
+        wing_length_m: f64,
+        area_m2: f64,
+        r1_hat: f64,
+        r2_hat: f64,
+    ) -> Result<Self, DigitizeError> {
+        crate::error::positive("wing length_m", wing_length_m)?;
+        crate::error::positive("wing area_m2", area_m2)?;
+        if !(r1_hat > 0.0 && r1_hat < 1.0) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r1_hat",
+                value: r1_hat,
+                allowed: "(0, 1)",
+            });
+        }
+        if !(r2_hat > r1_hat && r2_hat * r2_hat < r1_hat) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r2_hat",
+                value: r2_hat,
+                allowed: "(r1_hat, sqrt(r1_hat))",
+            });
+        }
+        let k = wing_length_m / self.wing_length_m;
+        let scale = |e: &Ellipsoid| Ellipsoid {
+            centre_body_m: e.centre_body_m.map(|x| x * k),
+            semi_axes_m: e.semi_axes_m.map(|x| x * k),
+        };
+        Ok(Self {
+            name: name.to_string(),
+            head: scale(&self.head),
+            thorax: scale(&self.thorax),
+            abdomen: scale(&self.abdomen),
+            hinge_body_m: self.hinge_body_m.map(|x| x * k),
+            wing_length_m,
+            mean_chord_m: area_m2 / wing_length_m,
+            r1_hat,
+            r2_hat,
+            wing_thickness_m: self.wing_thickness_m * k,
+            body_angle_rad: self.body_angle_rad,
+            stroke_plane_rad: self.stroke_plane_rad,
+        })
     }
 
     /// By name: `drosophila-male` (or `drosophila`) and `calliphora`.
@@ -729,6 +787,28 @@ fn gaussian_blur(img: &[f32], w: usize, sigma: f64) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A planform out of range is refused with the value named; a valid one keeps the
+    /// body-to-wing proportions (thorax semi-axis / R unchanged).
+    #[test]
+    fn with_planform_checks_and_scales() {
+        let t = ModelInsect::drosophila();
+        let m = t
+            .with_planform("big", 2.0 * t.wing_length_m, 3e-6, 0.5, 0.56)
+            .expect("valid");
+        assert!(
+            (m.thorax.semi_axes_m[0] / m.wing_length_m - t.thorax.semi_axes_m[0] / t.wing_length_m)
+                .abs()
+                < 1e-15
+        );
+        for (r1, r2) in [(0.5, 0.45), (0.5, 0.75), (1.2, 1.3), (0.0, 0.1)] {
+            assert!(matches!(
+                t.with_planform("x", 2e-3, 1e-6, r1, r2),
+                Err(DigitizeError::BadParameter { .. })
+            ));
+        }
+        assert!(t.with_planform("x", -1.0, 1e-6, 0.5, 0.56).is_err());
+    }
 
     /// The beta chord integrates to the mean chord (S = c R) and has first and second
     /// area moments r1hat and r2hat (Ellington 1984 definitions).

@@ -167,7 +167,9 @@ mod tests {
 /// and `inside` the fraction of plate samples that fall on silhouette in every view.
 /// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
 pub mod refine {
-    use nalgebra::{Matrix3, Vector3};
+    use std::collections::HashMap;
+
+    use nalgebra::{Matrix3, Matrix3x4, Vector3};
 
     use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
     use crate::camera::Camera;
@@ -196,14 +198,22 @@ pub mod refine {
         pub step_m: f64,
     }
 
+    /// Flag of a silhouette pixel of the wing's voxels in [`Local`]'s window.
+    const TARGET: u8 = 2;
+
     struct Local {
         c0: i64,
         r0: i64,
         w: i64,
         h: i64,
-        target: Vec<bool>,
+        flags: Vec<u8>,
         n_target: usize,
         hit: Vec<u32>,
+        /// Target pixels hit by the plate being scored.
+        covered: usize,
+        /// Image width and height, pixels.
+        width: f64,
+        height: f64,
     }
 
     impl PlateProblem<'_> {
@@ -241,7 +251,8 @@ pub mod refine {
             let locals: Vec<Local> = self
                 .cams
                 .iter()
-                .map(|cam| {
+                .zip(self.masks)
+                .map(|(cam, mask)| {
                     let px: Vec<(i64, i64)> = outboard
                         .iter()
                         .filter_map(|v| cam.project(v).and_then(|uv| cam.pixel_index(&uv)))
@@ -253,19 +264,27 @@ pub mod refine {
                     let c1 = px.iter().map(|p| p.0).max().unwrap_or(0) + pad;
                     let r1 = px.iter().map(|p| p.1).max().unwrap_or(0) + pad;
                     let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
-                    let mut target = vec![false; (w * h) as usize];
+                    // bit 0: silhouette (a copy of the window, so the inner loop reads one
+                    // small array), bit 1: target
+                    let mut flags: Vec<u8> = (0..h)
+                        .flat_map(|r| (0..w).map(move |c| (c, r)))
+                        .map(|(c, r)| u8::from(mask.get(c + c0, r + r0)))
+                        .collect();
                     for (c, r) in &px {
-                        target[((r - r0) * w + (c - c0)) as usize] = true;
+                        flags[((r - r0) * w + (c - c0)) as usize] |= TARGET;
                     }
-                    let n_target = target.iter().filter(|b| **b).count();
+                    let n_target = flags.iter().filter(|f| **f & TARGET != 0).count();
                     Local {
                         c0,
                         r0,
                         w,
                         h,
-                        target,
+                        flags,
                         n_target,
                         hit: vec![0; (w * h) as usize],
+                        covered: 0,
+                        width: cam.width_px as f64,
+                        height: cam.height_px as f64,
                     }
                 })
                 .collect();
@@ -274,6 +293,8 @@ pub mod refine {
                 plate: self.plate(self.step_m),
                 coarse: self.plate(2.0 * self.step_m),
                 locals,
+                homs: self.cams.iter().map(Camera::homogeneous).collect(),
+                coarse_mode: false,
                 stamp: 0,
             })
         }
@@ -353,6 +374,10 @@ pub mod refine {
         /// Samples at twice the spacing (a quarter as many), for the pitch scan.
         coarse: Vec<(f64, f64)>,
         locals: Vec<Local>,
+        /// Each camera's homogeneous projection matrix.
+        homs: Vec<Matrix3x4<f64>>,
+        /// Whether the descent currently scores on the coarse plate.
+        coarse_mode: bool,
         stamp: u32,
     }
 
@@ -363,6 +388,15 @@ pub mod refine {
             let s = self.score_on(&plate, a);
             self.plate = plate;
             s
+        }
+
+        /// The score with the plate `coarse_mode` selects.
+        fn score_mode(&mut self, a: &WingAngles) -> f64 {
+            if self.coarse_mode {
+                self.score_coarse(a)
+            } else {
+                self.score(a)
+            }
         }
 
         /// The score with the coarse plate: coverage is then about a quarter of the full
@@ -382,33 +416,56 @@ pub mod refine {
             let stamp = self.stamp;
             let [c, s, _] = wing_axes(pr.side, a);
             let (c, s) = (pr.stroke_plane * c, pr.stroke_plane * s);
+            // The plate point hinge + xi s + eta c has homogeneous image
+            // P (hinge, 1) + xi P (s, 0) + eta P (c, 0): three vectors per camera and
+            // pose, then two multiply-adds per coordinate per sample.
+            let maps: Vec<[Vector3<f64>; 3]> = self
+                .homs
+                .iter()
+                .map(|p| {
+                    let m = p.fixed_view::<3, 3>(0, 0);
+                    [m * pr.hinge_m + p.column(3), m * s, m * c]
+                })
+                .collect();
             let mut inside = 0usize;
-            let mut covered = vec![0usize; self.locals.len()];
             for (xi, eta) in plate {
-                let x = pr.hinge_m + s * *xi + c * *eta;
                 let mut all_in = true;
-                for (k, (cam, loc)) in pr.cams.iter().zip(self.locals.iter_mut()).enumerate() {
-                    let Some((col, row)) = cam.project(&x).and_then(|uv| cam.pixel_index(&uv))
-                    else {
+                for (k, loc) in self.locals.iter_mut().enumerate() {
+                    let [o, ds, dc] = &maps[k];
+                    let hw = o + ds * *xi + dc * *eta;
+                    if hw.z.abs() < 1e-300 {
                         all_in = false;
                         continue;
-                    };
-                    all_in &= pr.masks[k].get(col as i64, row as i64);
-                    let (lc, lr) = (col as i64 - loc.c0, row as i64 - loc.r0);
+                    }
+                    let u = hw.x / hw.z;
+                    let r = loc.height - hw.y / hw.z;
+                    // floor(u) in [0, width) exactly when u is, and truncation is the
+                    // floor there (as in Camera::pixel_index)
+                    if !(u >= 0.0 && r >= 0.0 && u < loc.width && r < loc.height) {
+                        all_in = false;
+                        continue;
+                    }
+                    let (col, row) = (u as i64, r as i64);
+                    let (lc, lr) = (col - loc.c0, row - loc.r0);
                     if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
                         let i = (lr * loc.w + lc) as usize;
-                        if loc.target[i] && loc.hit[i] != stamp {
+                        let f = loc.flags[i];
+                        all_in &= f & 1 != 0;
+                        if f & TARGET != 0 && loc.hit[i] != stamp {
                             loc.hit[i] = stamp;
-                            covered[k] += 1;
+                            loc.covered += 1;
                         }
+                    } else {
+                        let m = &pr.masks[k];
+                        all_in &= m.data[row as usize * m.width as usize + col as usize];
                     }
                 }
                 inside += usize::from(all_in);
             }
-            let cov: f64 = covered
-                .iter()
-                .zip(self.locals.iter())
-                .map(|(n, l)| *n as f64 / l.n_target.max(1) as f64)
+            let cov: f64 = self
+                .locals
+                .iter_mut()
+                .map(|l| std::mem::take(&mut l.covered) as f64 / l.n_target.max(1) as f64)
                 .sum::<f64>()
                 / self.locals.len() as f64;
             cov + inside as f64 / plate.len().max(1) as f64
@@ -417,9 +474,24 @@ pub mod refine {
         /// Coordinate descent on stroke, deviation and pitch from `start`, steps 2, 1, 0.5
         /// and 0.25 deg, at most 12 sweeps per step; pitch wrapped to the half turn.
         fn descend(&mut self, start: WingAngles) -> (WingAngles, f64) {
+            // Scores already computed in this descent, by angles rounded to 1e-9 rad
+            // (distinct trial points are at least 0.25 deg apart): a sweep after a move
+            // tries the point it came from again, and each step ends with a sweep whose
+            // trials are mostly known. The score is a pure function of the angles, so this
+            // changes nothing but the work.
+            let key = |a: &WingAngles| {
+                [a.stroke_rad, a.deviation_rad, a.pitch_rad].map(|x| (x * 1e9).round() as i64)
+            };
+            let mut seen: HashMap<[i64; 3], f64> = HashMap::new();
             let mut best = start;
-            let mut best_s = self.score(&best);
-            for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
+            let mut best_s = 0.0;
+            for (step_deg, coarse) in [(2.0f64, true), (1.0, true), (0.5, false), (0.25, false)] {
+                if coarse != self.coarse_mode || seen.is_empty() {
+                    self.coarse_mode = coarse;
+                    seen.clear();
+                    best_s = self.score_mode(&best);
+                    seen.insert(key(&best), best_s);
+                }
                 let st = step_deg.to_radians();
                 for _ in 0..12 {
                     let mut improved = false;
@@ -437,7 +509,14 @@ pub mod refine {
                             1 => a.deviation_rad += sgn * st,
                             _ => a.pitch_rad += sgn * st,
                         }
-                        let s = self.score(&a);
+                        let s = match seen.get(&key(&a)) {
+                            Some(s) => *s,
+                            None => {
+                                let s = self.score_mode(&a);
+                                seen.insert(key(&a), s);
+                                s
+                            }
+                        };
                         if s > best_s {
                             best_s = s;
                             best = a;
