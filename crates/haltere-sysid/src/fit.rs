@@ -72,10 +72,12 @@ pub struct TfData {
 }
 
 /// Picks, for every output/input pair of `frf`, up to `points` log-spaced frequencies in
-/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` (with `contiguous`, only
-/// in the longest coherent band, [`longest_band`]; the nearest such grid frequency to each
-/// log-spaced target, without repeats). Pairs without any usable frequency
-/// are returned as errors in the second list, so a caller can warn and go on.
+/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` (the nearest such grid
+/// frequency to each log-spaced target, without repeats). With `contiguous`, only the
+/// longest coherent band counts: the longest run with no gap over [`MAX_GAP_STEPS`] grid
+/// steps, which leaves out isolated points that noise lifted over the threshold (their
+/// magnitudes are biased upward). Pairs without any usable frequency are returned as
+/// errors in the second list, so a caller can warn and go on.
 pub fn select(
     frf: &Frf,
     min_hz: f64,
