@@ -430,29 +430,54 @@ where
     let chunk = 64.max(2 * half + 1);
     let mut ok = Vec::new();
     let mut bad = Vec::new();
+    // Hulls and body estimates of frames `lo..lo + hulls.len()`, kept from one chunk to the
+    // next so the margin a chunk shares with the one before is carved and body-fitted once.
+    let mut hulls: Vec<Result<(Vec<Mask>, Hull), DigitizeError>> = Vec::new();
+    let mut first: Vec<Option<BodyEstimate>> = Vec::new();
+    let mut lo = 0;
     let mut start = 0;
     while start < n {
-        // carve [start - half, end + half) so each kept frame sees its whole window
-        let lo = start.saturating_sub(half);
+        // frames [start - half, end + half) so each kept frame sees its whole window
+        let new_lo = start.saturating_sub(half);
         let end = (start + chunk).min(n);
         let hi = (end + half).min(n);
-        let hulls: Vec<Result<(Vec<Mask>, Hull), DigitizeError>> = (lo..hi)
+        let drop = (new_lo - lo).min(hulls.len());
+        hulls.drain(..drop);
+        first.drain(..drop);
+        lo = new_lo;
+        let have = lo + hulls.len();
+        hulls.par_extend(
+            (have..hi)
+                .into_par_iter()
+                .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h)))),
+        );
+        // Unconstrained body estimates of the new frames, in parallel blocks of consecutive
+        // frames aligned on multiples of SEED_BLOCK_FRAMES (so a frame's estimate does not
+        // depend on where the chunks fall): the first frame of a block (or one after a
+        // failure) gets the full search, the others a local search seeded from the frame
+        // before (see `segment_seeded`); the wing split waits for the second pass.
+        let blocks: Vec<(usize, usize)> = {
+            let mut b = Vec::new();
+            let mut s = have;
+            while s < hi {
+                let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
+                b.push((s, e));
+                s = e;
+            }
+            b
+        };
+        let carried_seed = first.last().copied().flatten();
+        let new_first: Vec<Option<BodyEstimate>> = blocks
             .into_par_iter()
-            .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h))))
-            .collect();
-        // Unconstrained body estimates, in parallel blocks of consecutive frames: the
-        // first frame of a block (or one after a failure) gets the full search, the others
-        // a local search seeded from the frame before (see `segment_seeded`); the wing
-        // split waits for the second pass.
-        let first: Vec<Option<BodyEstimate>> = hulls
-            .par_chunks(SEED_BLOCK_FRAMES)
-            .enumerate()
-            .flat_map_iter(|(b, block)| {
-                let mut prev: Option<BodyEstimate> = None;
-                let mut out = Vec::with_capacity(block.len());
-                for (k, h) in block.iter().enumerate() {
-                    let i = lo + b * SEED_BLOCK_FRAMES + k;
-                    let est = h.as_ref().ok().and_then(|(_, h)| {
+            .flat_map_iter(|(s, e)| {
+                let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
+                    None
+                } else {
+                    carried_seed
+                };
+                let mut out = Vec::with_capacity(e - s);
+                for i in s..e {
+                    let est = hulls[i - lo].as_ref().ok().and_then(|(_, h)| {
                         let seed = prev.map(|(o, a, f)| ((o, a), f));
                         let (o, b, f) = body_estimate(h, &p.segment, seed, i).ok()?;
                         Some((o, b.column(0).into(), f))
@@ -463,6 +488,7 @@ where
                 out
             })
             .collect();
+        first.extend(new_first);
         let prior = smoothed_poses(&first, half);
         let fwd_hint = Vector3::from(p.segment.forward_hint);
         let res: Vec<Result<FrameFit, DigitizeError>> = (start..end)
