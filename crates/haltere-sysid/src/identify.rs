@@ -1,6 +1,6 @@
 //! The whole chain from a record to a fitted structure: multi-window spectra on a shared
-//! chirp z-transform grid, their composite, conditioned frequency responses, point
-//! selection, fit.
+//! chirp z-transform grid, each window's conditioned frequency responses, their per-pair
+//! composite, point selection, fit.
 
 use crate::SysidError;
 use crate::error::check_finite;

@@ -6,9 +6,9 @@
 //! - [`signal`]: excitation (sweeps, doublets, 3-2-1-1, steps) and decimation;
 //! - [`sim`]: exact sampled-data simulation of linear models (test data, verification);
 //! - [`spectra`]: auto- and cross-spectral densities by overlapped tapered windows, on an FFT
-//!   grid or at chosen frequencies by chirp z-transform, and the multi-window composite;
+//!   grid or at chosen frequencies by chirp z-transform;
 //! - [`frf`]: SISO and conditioned MIMO frequency responses with (partial) coherence and
-//!   random-error estimates;
+//!   random-error estimates, and the multi-window composite of each response;
 //! - [`structure`]: which entries of A, B and which delays are free, fixed or tied (TOML);
 //! - [`fit`]: the CIFER cost, Levenberg-Marquardt fits, Cramer-Rao bounds, insensitivities,
 //!   structure reduction;

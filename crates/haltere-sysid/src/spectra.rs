@@ -1,8 +1,8 @@
 //! Auto- and cross-spectral densities by Welch's method (overlapped, tapered, averaged
 //! segments; Welch, IEEE Trans. Audio Electroacoust. 15(2), 1967), evaluated on the FFT grid
 //! or at a uniform grid of chosen frequencies by chirp z-transform (Rabiner, Schafer and
-//! Rader, Bell Syst. Tech. J. 48, 1969; Bluestein's algorithm), and the multi-window
-//! composite of CIFER (Tischler and Remple 2012, sec 7.8).
+//! Rader, Bell Syst. Tech. J. 48, 1969; Bluestein's algorithm). The multi-window composite
+//! is formed from each window's responses ([`crate::frf::composite`]).
 //!
 //! # Scaling
 //! One-sided spectral density, as SciPy's `signal.csd(..., scaling="density")`:
@@ -99,7 +99,7 @@ pub struct SpectralMatrix {
     pub g: Vec<Complex64>,
     /// Equivalent number of independent averages at each frequency (fractional): the
     /// segment count reduced for the correlation of overlapping tapered segments
-    /// ([`equivalent_averages`]); for a composite, the weighted mean over its windows.
+    /// ([`equivalent_averages`]).
     pub averages: Vec<f64>,
     /// The window length(s) in seconds that made the estimate.
     pub window_s: Vec<f64>,
@@ -391,94 +391,6 @@ pub fn equivalent_averages(window: &[f64], step: usize, segments: usize) -> f64 
         sum += (1.0 - m as f64 / k) * rho * rho;
     }
     k / (1.0 + 2.0 * sum)
-}
-
-/// Coherence is capped at this value when forming composite weights, so noise-free records
-/// (gamma^2 -> 1) still give finite weights.
-const COHERENCE_CAP: f64 = 0.999;
-
-/// Combines spectral matrices from several window lengths, all on the same grid, into one
-/// composite estimate (CIFER's COMPOSITE; Tischler and Remple 2012, sec 7.8).
-///
-/// At each frequency, window `w` receives the weight `1 / eps_w^2 = 2 n_w g2 / (1 - g2)`,
-/// the inverse squared random error of a frequency-response estimate (Bendat and Piersol
-/// 2010, eq 9.73), with `g2` the mean ordinary coherence over the pairs `(input i,
-/// channel j >= n_inputs)` (capped at 0.999) and `n_w` its number of averages. A window
-/// contributes only from two periods per window upward (`f >= 2 / T_w`), so long windows
-/// govern the low frequencies and short windows, with more averages, the high ones.
-///
-/// # Errors
-/// [`SysidError::Length`] when the matrices do not share a grid and channel count.
-pub fn composite(parts: &[SpectralMatrix], n_inputs: usize) -> Result<SpectralMatrix, SysidError> {
-    let first = parts.first().ok_or(SysidError::Length {
-        signal: "spectral matrices".into(),
-        expected: 1,
-        found: 0,
-    })?;
-    let (nf, c) = (first.freq_hz.len(), first.channels);
-    for p in parts {
-        if p.freq_hz != first.freq_hz || p.channels != c {
-            return Err(SysidError::Length {
-                signal: "composite grid".into(),
-                expected: nf,
-                found: p.freq_hz.len(),
-            });
-        }
-    }
-    let mut g = vec![Complex64::new(0.0, 0.0); nf * c * c];
-    let mut averages = vec![0.0; nf];
-    for k in 0..nf {
-        let f = first.freq_hz[k];
-        let weights: Vec<f64> = parts
-            .iter()
-            .map(|p| {
-                let t_w = p.window_s[0];
-                if f < 2.0 / t_w && p.window_s.len() == 1 {
-                    return 0.0;
-                }
-                let mut sum = 0.0;
-                let mut count = 0;
-                for i in 0..n_inputs.min(c) {
-                    for j in n_inputs..c {
-                        sum += p.coherence(k, i, j).min(COHERENCE_CAP);
-                        count += 1;
-                    }
-                }
-                let g2 = if count == 0 { 0.5 } else { sum / count as f64 };
-                2.0 * p.averages[k] * g2.max(1e-6) / (1.0 - g2)
-            })
-            .collect();
-        // Below every window's resolution limit, fall back to the longest window.
-        let total: f64 = weights.iter().sum();
-        let weights = if total > 0.0 {
-            weights.iter().map(|w| w / total).collect::<Vec<_>>()
-        } else {
-            let longest = parts
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.window_s[0].total_cmp(&b.1.window_s[0]))
-                .map_or(0, |(i, _)| i);
-            (0..parts.len())
-                .map(|i| if i == longest { 1.0 } else { 0.0 })
-                .collect()
-        };
-        for (p, w) in parts.iter().zip(&weights) {
-            if *w == 0.0 {
-                continue;
-            }
-            for e in 0..c * c {
-                g[k * c * c + e] += p.g[k * c * c + e] * *w;
-            }
-            averages[k] += w * p.averages[k];
-        }
-    }
-    Ok(SpectralMatrix {
-        freq_hz: first.freq_hz.clone(),
-        channels: c,
-        g,
-        averages,
-        window_s: parts.iter().flat_map(|p| p.window_s.clone()).collect(),
-    })
 }
 
 #[cfg(test)]
