@@ -586,6 +586,22 @@ B = [["Xd"], ["Md"], [0.0]]
 start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
 "#;
 
+    /// Reachability through the non-zero entries: d_lon reaches q through Md and theta
+    /// through q; with Md and Mu fixed at zero, only u (through Xd) is reached, and q and
+    /// theta are cut off whatever the free parameters are.
+    #[test]
+    fn connects_follows_non_zero_entries() {
+        let (_, s) = StructureFile::parse(EXAMPLE, Path::new(".")).expect("valid");
+        assert!(s.connects(0, 0) && s.connects(1, 0));
+        let cut = EXAMPLE
+            .replace(r#"["Mu", "Mq", 0.0]"#, r#"[0.0, "Mq", 0.0]"#)
+            .replace(r#"["Md"]"#, "[0.0]")
+            .replace("Mu = 1.0, ", "")
+            .replace(", Md = 10.0", "");
+        let (_, s) = StructureFile::parse(&cut, Path::new(".")).expect("valid");
+        assert!(!s.connects(0, 0) && !s.connects(1, 0));
+    }
+
     #[test]
     fn issue_example_parses() {
         let (f, s) = StructureFile::parse(EXAMPLE, Path::new(".")).expect("the example is valid");
