@@ -469,10 +469,13 @@ fn summarise(
         // inflated by its leverage `h_kk` (the diagonal of the hat matrix R (R^T R)^-1 R^T),
         // stands in for its variance (MacKinnon and White 1985, HC3).
         let jb = &jac * &bread;
-        let weighted = DMatrix::from_fn(r.len(), np, |k, a| {
-            let h: f64 = (0..np).map(|b| jb[(k, b)] * jac[(k, b)]).sum();
-            jac[(k, a)] * (r[k] / (1.0 - h).max(1e-3)).powi(2)
-        });
+        let scaled: Vec<f64> = (0..r.len())
+            .map(|k| {
+                let h = jb.row(k).dot(&jac.row(k));
+                (r[k] / (1.0 - h).max(1e-3)).powi(2)
+            })
+            .collect();
+        let weighted = DMatrix::from_fn(r.len(), np, |k, a| jac[(k, a)] * scaled[k]);
         let meat = jac.transpose() * weighted;
         &bread * meat * &bread
     });
