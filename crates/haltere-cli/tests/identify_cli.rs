@@ -81,12 +81,18 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// The heave record and the example structure file, written into `dir`.
+fn record_and_structure(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let data = write_record(dir);
+    let structure = dir.join("s.toml");
+    std::fs::write(&structure, STRUCTURE).expect("write");
+    (data, structure)
+}
+
 #[test]
 fn identifies_heave_and_writes_model_and_report() {
     let dir = tmp("ok");
-    let data = write_record(&dir);
-    let structure = dir.join("s.toml");
-    std::fs::write(&structure, STRUCTURE).expect("write");
+    let (data, structure) = record_and_structure(&dir);
     let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
         .args(["identify", "--json", "--data"])
         .arg(&data)
@@ -186,9 +192,7 @@ fn bad_input_names_the_problem() {
 #[test]
 fn verification_separates_right_and_wrong_models() {
     let dir = tmp("verify");
-    let data = write_record(&dir);
-    let structure = dir.join("s.toml");
-    std::fs::write(&structure, STRUCTURE).expect("write");
+    let (data, structure) = record_and_structure(&dir);
     // A 0.1 rad doublet of 1 s pulses from 1 s, in a 6 s record.
     let u =
         haltere_sysid::signal::multistep(haltere_sysid::signal::DOUBLET, 0.1, 1.0, 1.0, 6.0, FS_HZ)
