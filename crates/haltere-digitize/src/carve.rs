@@ -67,7 +67,7 @@ impl Hull {
 }
 
 /// Levels of the octree below a top cell (top cells are 2^LEVELS voxels on a side).
-const LEVELS: u32 = 4;
+const LEVELS: u32 = 6;
 
 /// One camera prepared for a grid: since projection is linear in homogeneous coordinates,
 /// the image of grid point (i, j, k) is `ax[i] + ay[j] + az[k]` (each the product of one
@@ -76,7 +76,7 @@ const LEVELS: u32 = 4;
 /// point instead of a general projection, for pinhole and orthographic cameras alike.
 struct View<'a> {
     mask: &'a Mask,
-    sat: Integral,
+    sat: &'a Integral,
     /// Homogeneous image terms of grid-plane coordinates (index t at t h from the origin).
     corner: [Vec<Vector3<f64>>; 3],
     /// The same at voxel centres ((t + 0.5) h).
@@ -86,7 +86,14 @@ struct View<'a> {
 }
 
 impl<'a> View<'a> {
-    fn new(cam: &Camera, mask: &'a Mask, origin: &Vector3<f64>, h: f64, n: i32) -> Self {
+    fn new(
+        cam: &Camera,
+        mask: &'a Mask,
+        sat: &'a Integral,
+        origin: &Vector3<f64>,
+        h: f64,
+        n: i32,
+    ) -> Self {
         let p = cam.homogeneous();
         let terms = |off: f64| -> [Vec<Vector3<f64>>; 3] {
             std::array::from_fn(|a| {
@@ -100,7 +107,7 @@ impl<'a> View<'a> {
         };
         Self {
             mask,
-            sat: Integral::new(mask),
+            sat,
             corner: terms(0.0),
             centre: terms(0.5),
             width: cam.width_px as f64,
@@ -224,12 +231,26 @@ pub fn carve(
     centre_m: &Vector3<f64>,
     params: &CarveParams,
 ) -> Result<Hull, DigitizeError> {
+    let sats: Vec<Integral> = masks.iter().map(Integral::new).collect();
+    carve_with_tables(cams, masks, &sats, centre_m, params)
+}
+
+/// [`carve`] given each mask's summed-area table (`sats[i]` of `masks[i]`), for callers
+/// that use the tables again.
+pub fn carve_with_tables(
+    cams: &[Camera],
+    masks: &[Mask],
+    sats: &[Integral],
+    centre_m: &Vector3<f64>,
+    params: &CarveParams,
+) -> Result<Hull, DigitizeError> {
     params.validate()?;
-    if cams.len() != masks.len() || cams.len() < 2 {
+    if cams.len() != masks.len() || cams.len() < 2 || sats.len() != masks.len() {
         return Err(DigitizeError::Views(format!(
-            "{} cameras and {} masks; need the same number, at least 2",
+            "{} cameras, {} masks and {} tables; need the same number, at least 2",
             cams.len(),
-            masks.len()
+            masks.len(),
+            sats.len()
         )));
     }
     for (i, (c, m)) in cams.iter().zip(masks).enumerate() {
@@ -249,7 +270,8 @@ pub fn carve(
     let views: Vec<View> = cams
         .iter()
         .zip(masks)
-        .map(|(cam, mask)| View::new(cam, mask, &origin, h, ntop * top))
+        .zip(sats)
+        .map(|((cam, mask), sat)| View::new(cam, mask, sat, &origin, h, ntop * top))
         .collect();
     let tops: Vec<[i32; 3]> = (0..ntop)
         .flat_map(|i| {

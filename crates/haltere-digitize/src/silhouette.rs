@@ -112,6 +112,8 @@ pub struct Integral {
     bw: usize,
     bh: usize,
     s: Vec<u32>,
+    /// Foreground centroid (col, row), pixel-centre coordinates.
+    centroid: Option<(f64, f64)>,
 }
 
 impl Integral {
@@ -120,6 +122,11 @@ impl Integral {
         let (w, h) = (m.width as usize, m.height as usize);
         let (mut c0, mut c1, mut r0, mut r1) = (w, 0, h, 0);
         for (r, row) in m.data.chunks(w.max(1)).enumerate() {
+            // most rows are empty: an OR over the row (no early exit, so it vectorizes)
+            // settles those before the searches from either end
+            if !row.iter().fold(false, |acc, &x| acc | x) {
+                continue;
+            }
             if let (Some(a), Some(b)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x))
             {
                 c0 = c0.min(a);
@@ -130,13 +137,21 @@ impl Integral {
         }
         let (bw, bh) = (c1.saturating_sub(c0), r1.saturating_sub(r0));
         let mut s = vec![0u32; (bw + 1) * (bh + 1)];
+        let (mut sc, mut sr) = (0.0, 0.0);
         for r in 0..bh {
             let mut row = 0u32;
+            let mut col_sum = 0u64;
             for c in 0..bw {
-                row += u32::from(m.data[(r + r0) * w + c + c0]);
+                let f = u32::from(m.data[(r + r0) * w + c + c0]);
+                row += f;
+                col_sum += u64::from(f) * c as u64;
                 s[(r + 1) * (bw + 1) + c + 1] = s[r * (bw + 1) + c + 1] + row;
             }
+            sc += col_sum as f64 + f64::from(row) * (c0 as f64 + 0.5);
+            sr += f64::from(row) * ((r + r0) as f64 + 0.5);
         }
+        let n = s[bh * (bw + 1) + bw];
+        let centroid = (n > 0).then(|| (sc / f64::from(n), sr / f64::from(n)));
         Self {
             w,
             h,
@@ -145,7 +160,14 @@ impl Integral {
             bw,
             bh,
             s,
+            centroid,
         }
+    }
+
+    /// Centroid (col, row) of the foreground, pixel-centre coordinates (as
+    /// [`Mask::centroid`]), computed with the table.
+    pub fn centroid(&self) -> Option<(f64, f64)> {
+        self.centroid
     }
 
     /// Foreground pixels in columns `c0..c1` and rows `r0..r1` (clipped to the image).
@@ -360,6 +382,13 @@ mod tests {
                     }
                 }
                 assert_eq!(s.count(c0, c1, r0, r1), n, "{c0} {c1} {r0} {r1}");
+            }
+            // the table's centroid is the mask's, to rounding
+            match (s.centroid(), m.centroid()) {
+                (Some(a), Some(b)) => {
+                    assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12)
+                }
+                (a, b) => assert_eq!(a, b),
             }
         }
     }
