@@ -289,8 +289,8 @@ fn floor_i32(x: f64) -> i32 {
 
 /// Body pose as the placement of the body template (the model's head, thorax and abdomen)
 /// that the hull fills best while leaving a shell just outside it emptiest: score = fill of
-/// the (shrunk) template - 0.5 fill of the shell. A search over long-axis directions on a
-/// hemisphere (or the prior axis), then coordinate descent on direction and origin.
+/// the (shrunk) template - 0.25 fill of the shell. A search over long-axis directions on a
+/// hemisphere (or near the seed's axis), then coordinate descent on direction and origin.
 /// Principal axes of a body group are biased by the wings' hulls near stroke reversal; a
 /// solid body must lie wholly inside the hull, and the shell term picks, among the poses
 /// that do, the one the hull fits most tightly.
@@ -299,18 +299,15 @@ fn fit_body_template(
     grid: &Grid,
     p: &SegmentParams,
     start: Vector3<f64>,
-    prior: Option<(Vector3<f64>, Vector3<f64>)>,
     seed: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> (Vector3<f64>, Matrix3<f64>, f64) {
-    let prior_axis = prior.map(|p| p.1);
-    let prior = prior.or(seed);
     let fwd_hint = Vector3::from(p.forward_hint).normalize();
     let right_hint = Vector3::from(p.right_hint);
     let h = hull.voxel_m;
     let tpl = template_points(&p.body_ellipsoids, 3.0 * h);
-    let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
-    let shell = shell_points(&p.body_ellipsoids, 3.0 * h);
-    let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
+    // The shell only penalises hull just outside the body, a layer several voxels deep, so
+    // it is sampled more sparsely than the template (0.42 times as many points per volume).
+    let shell = shell_points(&p.body_ellipsoids, 4.0 * h);
     // Scores already computed, by origin (to 1e-12 m) and axis (to 1e-12): the descents
     // re-try the pose they just left, and descents from neighbouring starts meet. The
     // score is a pure function of the pose, so this changes nothing but the work.
@@ -322,12 +319,13 @@ fn fit_body_template(
             template_fill(hull, grid, &tpl, g, &b) - 0.25 * template_fill(hull, grid, &shell, g, &b)
         })
     };
-    // Stage 1: directions x origins on a coarse grid around the voxel centroid, with the
-    // coarse template; the origin matters because the centroid is pulled by the wings.
-    let dirs: Vec<Vector3<f64>> = match (prior_axis, seed) {
-        (Some(a), _) => vec![a.normalize()],
-        // seeded: the seed axis and two rings of 8 directions 0.05 and 0.1 rad from it
-        (None, Some((_, a))) => {
+    // Stage 1, seeded: the seed axis and two rings of 8 directions 0.05 and 0.1 rad from
+    // it, at the seed origin (a body moves a fraction of a voxel in 1/7002 s). Unseeded:
+    // directions over the forward hemisphere x origins on a coarse grid around the voxel
+    // centroid, with a coarse template; the origin matters because the centroid is pulled
+    // by the wings.
+    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = match seed {
+        Some((o, a)) => {
             let a = a.normalize();
             let b = frame_from_axis(&a, &right_hint);
             let mut v = vec![a];
@@ -338,12 +336,14 @@ fn fit_body_template(
                     v.push((a * ring.cos() + e * ring.sin()).normalize());
                 }
             }
-            v
+            v.into_iter().map(|d| (score(&o, &d), o, d)).collect()
         }
-        (None, None) => {
+        None => {
+            let coarse = template_points(&p.body_ellipsoids, 4.0 * h);
+            let tpl_mean = tpl.iter().sum::<Vector3<f64>>() / tpl.len().max(1) as f64;
             let n = 600;
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-            (0..n)
+            let dirs: Vec<Vector3<f64>> = (0..n)
                 .map(|i| {
                     let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
                     let r = (1.0 - z * z).sqrt();
@@ -351,37 +351,33 @@ fn fit_body_template(
                     Vector3::new(r * t.cos(), r * t.sin(), z)
                 })
                 .filter(|d| d.dot(&fwd_hint) >= 0.0)
+                .collect();
+            let reach = p
+                .body_ellipsoids
+                .iter()
+                .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
+                .fold(f64::MAX, f64::min)
+                .max(2.0 * h);
+            // in parallel over directions (the full search's 300 directions are most of
+            // its cost); collected in order, so the result is the serial one
+            dirs.par_iter()
+                .flat_map_iter(|d| {
+                    let b = frame_from_axis(d, &right_hint);
+                    let base = start - b * tpl_mean;
+                    let coarse = &coarse;
+                    (0..27).map(move |n| {
+                        let off = Vector3::new(
+                            (n / 9) as f64 - 1.0,
+                            ((n / 3) % 3) as f64 - 1.0,
+                            (n % 3) as f64 - 1.0,
+                        );
+                        let g = base + off * reach;
+                        (template_fill(hull, grid, coarse, &g, &b), g, *d)
+                    })
+                })
                 .collect()
         }
     };
-    let reach = p
-        .body_ellipsoids
-        .iter()
-        .map(|e| e.semi_axes_m[1].min(e.semi_axes_m[2]))
-        .fold(f64::MAX, f64::min)
-        .max(2.0 * h);
-    // in parallel over directions (the full search's 300 directions are most of a
-    // first-in-block frame's cost); collected in order, so the result is the serial one
-    let mut cands: Vec<(f64, Vector3<f64>, Vector3<f64>)> = dirs
-        .par_iter()
-        .flat_map_iter(|d| {
-            let b = frame_from_axis(d, &right_hint);
-            let base = match prior {
-                Some((o, _)) => o,
-                None => start - b * tpl_mean,
-            };
-            let coarse = &coarse;
-            (0..27).map(move |n| {
-                let off = Vector3::new(
-                    (n / 9) as f64 - 1.0,
-                    ((n / 3) % 3) as f64 - 1.0,
-                    (n % 3) as f64 - 1.0,
-                );
-                let g = base + off * reach;
-                (template_fill(hull, grid, coarse, &g, &b), g, *d)
-            })
-        })
-        .collect();
     cands.sort_by(|a, b| b.0.total_cmp(&a.0));
     // Seeded from the previous frame (a body moves a fraction of a voxel and turns well
     // under 0.02 rad in 1/7002 s), the best start is already within the fine steps'
@@ -394,7 +390,7 @@ fn fit_body_template(
         (0.01, 0.75 * h),
         (0.005, 0.4 * h),
     ];
-    let (steps, starts) = if seed.is_some() && prior_axis.is_none() {
+    let (steps, starts) = if seed.is_some() {
         (&steps[2..], 1)
     } else {
         (steps, 3)
@@ -409,20 +405,18 @@ fn fit_body_template(
             for _ in 0..10 {
                 let mut improved = false;
                 let b = frame_from_axis(&best_d, &right_hint);
-                if prior_axis.is_none() {
-                    for e in [
-                        b.column(1).into_owned(),
-                        -b.column(1),
-                        b.column(2).into_owned(),
-                        -b.column(2),
-                    ] {
-                        let d = (best_d + e * ang).normalize();
-                        let s = score(&g, &d);
-                        if s > best {
-                            best = s;
-                            best_d = d;
-                            improved = true;
-                        }
+                for e in [
+                    b.column(1).into_owned(),
+                    -b.column(1),
+                    b.column(2).into_owned(),
+                    -b.column(2),
+                ] {
+                    let d = (best_d + e * ang).normalize();
+                    let s = score(&g, &d);
+                    if s > best {
+                        best = s;
+                        best_d = d;
+                        improved = true;
                     }
                 }
                 for k in 0..3 {
@@ -488,10 +482,10 @@ pub fn principal_axes(c: &Matrix3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
 /// Splits the hull of frame `frame` into body and wings. `prior_wings` are the previous
 /// frame's wing centroids (right, left), if any.
 ///
-/// `prior`, the body (origin, long axis) expected from neighbouring frames, fixes the
-/// template's direction and seeds its origin: near stroke reversal the wings' hulls can
-/// hide where the body is, and a body cannot turn appreciably within a frame (1/7002 s),
-/// so the axis is then taken from the prior and only the origin is refined.
+/// `prior`, the body (origin, long axis) expected from neighbouring frames, is taken as
+/// the body pose: near stroke reversal the wings' hulls can hide where the body is, and a
+/// body cannot move appreciably within a frame (1/7002 s). Without it the body template
+/// is searched for over all directions.
 pub fn segment(
     hull: &Hull,
     p: &SegmentParams,
@@ -587,9 +581,15 @@ fn eroded_body_centre(
     Ok(mean_cov(&body).0)
 }
 
-/// The body template's pose (origin, frame, fill) in a non-empty hull: from `prior`
-/// (axis fixed), from `seed` (local search, full search if the fill drops), or by the full
-/// search from the eroded core.
+/// The body template's pose (origin, frame, fill) in a non-empty hull: `prior` itself,
+/// from `seed` (local search, full search if the fill drops), or by the full search from
+/// the eroded core.
+///
+/// A prior is the pose smoothed over the frames around this one where the wings are clear
+/// of the body (see `pipeline::digitize_sequence`); it is taken as it is rather than
+/// refitted, since a fit in a frame whose wing hulls touch the body is what the smoothing
+/// is there to avoid (refitting the origin frame by frame doubled the wing-angle error on
+/// the synthetic benchmark).
 fn body_pose(
     hull: &Hull,
     hull_grid: &Grid,
@@ -598,34 +598,26 @@ fn body_pose(
     seed: Option<BodySeed>,
     frame: usize,
 ) -> Result<(Vector3<f64>, Matrix3<f64>, f64), DigitizeError> {
-    // With the body pose known from neighbouring frames the template search starts there,
-    // and the eroded core (only a starting point) is not needed. A seeded search starts at
-    // the seed; the eroded core is then needed only if the local fit falls short and the
-    // full search runs.
-    let core_centre = match prior {
-        Some((o, _)) => Some(o),
-        None if seed.is_some() => None,
-        None => Some(eroded_body_centre(hull, hull_grid, p, frame)?),
+    if let Some((o, a)) = prior {
+        let b = frame_from_axis(&a.normalize(), &Vector3::from(p.right_hint));
+        let tpl = template_points(&p.body_ellipsoids, 3.0 * hull.voxel_m);
+        return Ok((o, b, template_fill(hull, hull_grid, &tpl, &o, &b)));
+    }
+    let full = || -> Result<_, DigitizeError> {
+        let start = eroded_body_centre(hull, hull_grid, p, frame)?;
+        Ok(fit_body_template(hull, hull_grid, p, start, None))
     };
-    Ok(match seed {
+    match seed {
         Some(sd) => {
-            let local = fit_body_template(hull, hull_grid, p, sd.0.0, None, Some(sd.0));
+            let local = fit_body_template(hull, hull_grid, p, sd.0.0, Some(sd.0));
             if local.2 >= sd.1 - SEED_FILL_DROP {
-                local
-            } else {
-                let start = match core_centre {
-                    Some(c) => c,
-                    None => eroded_body_centre(hull, hull_grid, p, frame)?,
-                };
-                let full = fit_body_template(hull, hull_grid, p, start, None, None);
-                if full.2 > local.2 { full } else { local }
+                return Ok(local);
             }
+            let full = full()?;
+            Ok(if full.2 > local.2 { full } else { local })
         }
-        None => {
-            let start = core_centre.expect("computed above when there is no seed");
-            fit_body_template(hull, hull_grid, p, start, prior, None)
-        }
-    })
+        None => full(),
+    }
 }
 
 /// The body alone, without the wing split: (template origin, body frame, template fill),
