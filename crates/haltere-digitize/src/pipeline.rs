@@ -10,11 +10,20 @@ use serde::{Deserialize, Serialize};
 use crate::DigitizeError;
 use crate::angles::{Side, WingAngles, angles_from_axes, stroke_plane_frame, wrap_half_turn};
 use crate::camera::{Camera, triangulate};
-use crate::carve::{CarveParams, Hull, carve};
+use crate::carve::{CarveParams, Hull, carve_with_tables};
 use crate::segment::{SegmentParams, body_estimate, segment};
-use crate::silhouette::Mask;
-use crate::synth::ModelInsect;
+use crate::silhouette::{Integral, Mask};
+use crate::synth::{ChordTable, ModelInsect};
 use crate::wing_fit::fit_wing;
+use crate::wing_fit::refine::{PlateProblem, Targets};
+
+/// Default voxel edge, in pixel footprints at the insect. The wing angles are fitted to the
+/// silhouettes themselves, pixel by pixel (see [`crate::wing_fit::refine`]); the voxels
+/// only find the body and start each wing's fit, and two pixels do that as well as one
+/// (mean wing-angle error on the synthetic benchmark of 0.7-0.9 deg at 2 px against
+/// 0.5-0.7 deg at 1 px) at an eighth of the voxels, which makes digitizing about four times
+/// faster (see the `throughput` benchmark).
+pub const DEFAULT_VOXEL_PIXELS: f64 = 2.0;
 
 /// Everything the measurement needs besides images and cameras.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -82,9 +91,15 @@ pub struct AngleRecord {
 /// Where to carve: the least-squares intersection of the rays through each silhouette's
 /// centroid (each frame on its own, so frames can be processed in parallel).
 pub fn search_centre(cams: &[Camera], masks: &[Mask]) -> Option<Vector3<f64>> {
+    let sats: Vec<Integral> = masks.iter().map(Integral::new).collect();
+    search_centre_of(cams, &sats)
+}
+
+/// [`search_centre`] from the silhouettes' summed-area tables (which hold the centroids).
+fn search_centre_of(cams: &[Camera], sats: &[Integral]) -> Option<Vector3<f64>> {
     let rays: Vec<_> = cams
         .iter()
-        .zip(masks)
+        .zip(sats)
         .filter_map(|(c, m)| {
             let (col, row) = m.centroid()?;
             Some(c.ray(&nalgebra::Vector2::new(col, c.height_px as f64 - row)))
@@ -105,29 +120,39 @@ pub fn digitize_frame(
     t_s: f64,
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> Result<AngleRecord, DigitizeError> {
-    let hull = carve_frame(cams, masks, p, frame)?;
-    fit_frame(cams, masks, &hull, p, frame, t_s, prior).map(|f| f.record)
+    let carved = carve_frame(cams, masks.to_vec(), p, frame)?;
+    let chord = p.morphology.as_ref().map(ModelInsect::chord_table);
+    fit_frame(cams, &carved, chord.as_ref(), p, frame, t_s, prior).map(|f| f.record)
+}
+
+/// One frame's silhouettes as summed-area tables (all the wing refinement needs of them,
+/// so the masks themselves are dropped once carved) and the hull carved from them.
+struct Carved {
+    sats: Vec<Integral>,
+    hull: Hull,
 }
 
 /// Carves one frame's hull around its triangulated silhouette centroid.
-pub fn carve_frame(
+fn carve_frame(
     cams: &[Camera],
-    masks: &[Mask],
+    masks: Vec<Mask>,
     p: &DigitizeParams,
     frame: usize,
-) -> Result<Hull, DigitizeError> {
-    let centre = search_centre(cams, masks).ok_or_else(|| DigitizeError::Frame {
+) -> Result<Carved, DigitizeError> {
+    let sats: Vec<Integral> = masks.iter().map(Integral::new).collect();
+    let centre = search_centre_of(cams, &sats).ok_or_else(|| DigitizeError::Frame {
         frame,
         reason: "no silhouette in two views".into(),
     })?;
-    carve(cams, masks, &centre, &p.carve)
+    let hull = carve_with_tables(cams, &masks, &sats, &centre, &p.carve)?;
+    Ok(Carved { sats, hull })
 }
 
 /// What the silhouette refinement of one wing needs besides the images.
 struct WingContext {
     stroke_plane: nalgebra::Matrix3<f64>,
     hinge_m: Vector3<f64>,
-    voxels: Vec<Vector3<f64>>,
+    targets: Targets,
     side: Side,
     wing_length_m: f64,
     r_min_frac: f64,
@@ -142,22 +167,21 @@ struct FrameFit {
 
 impl WingContext {
     fn problem<'a>(
-        &self,
+        &'a self,
         cams: &'a [Camera],
-        masks: &'a [Mask],
-        chord: &'a crate::synth::ChordTable,
-        step_m: f64,
-    ) -> crate::wing_fit::refine::PlateProblem<'a> {
-        crate::wing_fit::refine::PlateProblem {
+        sats: &'a [Integral],
+        chord: &'a ChordTable,
+    ) -> PlateProblem<'a> {
+        PlateProblem {
             cams,
-            masks,
+            sats,
+            targets: &self.targets,
             stroke_plane: self.stroke_plane,
             hinge_m: self.hinge_m,
             side: self.side,
             chord,
             wing_length_m: self.wing_length_m,
             r_min_frac: self.r_min_frac,
-            step_m,
         }
     }
 }
@@ -165,15 +189,16 @@ impl WingContext {
 /// Segmentation, wing fits and angles of one carved frame, with each wing's candidates.
 fn fit_frame(
     cams: &[Camera],
-    masks: &[Mask],
-    hull: &Hull,
+    carved: &Carved,
+    chord: Option<&ChordTable>,
     p: &DigitizeParams,
     frame: usize,
     t_s: f64,
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> Result<FrameFit, DigitizeError> {
     let fail = |reason: String| DigitizeError::Frame { frame, reason };
-    let mut seg = segment(hull, &p.segment, None, prior, frame)?;
+    let hull = &carved.hull;
+    let seg = segment(hull, &p.segment, None, prior, frame)?;
     let b = seg.body_frame;
     let sp = stroke_plane_frame(&b, p.body_to_stroke_plane_rad);
     let mut wings = [WingAngles::default(); 2];
@@ -193,18 +218,25 @@ fn fit_frame(
         let n = sp.transpose() * fit.normal;
         wings[k] = angles_from_axes(*side, &s, &n);
         cands[k] = vec![(wings[k], 0.0)];
-        if let Some(m) = &p.morphology {
-            let chord = m.chord_table();
+        if let (Some(m), Some(chord)) = (&p.morphology, chord) {
+            let outboard: Vec<Vector3<f64>> = seg.wings[k]
+                .iter()
+                .filter(|v| (*v - hinge).norm() >= p.outboard_min_m)
+                .copied()
+                .collect();
+            let Some(targets) = Targets::new(cams, &outboard) else {
+                continue;
+            };
             let ctx = WingContext {
                 stroke_plane: sp,
                 hinge_m: hinge,
-                voxels: std::mem::take(&mut seg.wings[k]),
+                targets,
                 side: *side,
                 wing_length_m: m.wing_length_m,
                 r_min_frac: p.outboard_min_m / m.wing_length_m,
             };
-            let prob = ctx.problem(cams, masks, &chord, hull.voxel_m);
-            cands[k] = prob.refine(&ctx.voxels, wings[k]);
+            let prob = ctx.problem(cams, &carved.sats, chord);
+            cands[k] = prob.refine(wings[k]);
             wings[k] = cands[k][0].0;
             context[k] = Some(ctx);
         }
@@ -224,23 +256,37 @@ const CONTINUITY_TOLERANCE: f64 = 0.05;
 /// Pitch separation (mod 180 deg) below which two candidates count as the same branch.
 const SAME_BRANCH_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
 
+/// Stroke or deviation separation below which two candidates count as the same pose: a
+/// wing's stroke moves at most 2 pi f Phi per second, 13.4 deg per frame for the
+/// Drosophila benchmark (f = 200 Hz, Phi = 74.9 deg) at 7002 frames/s, so neighbouring
+/// frames' candidates of one pose lie within this.
+const SAME_POSE_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
+
+/// Whether candidates `a` and `b` are one branch of one pose, with the separations above
+/// scaled by `scale`.
+fn same_branch(a: &WingAngles, b: &WingAngles, scale: f64) -> bool {
+    wrap_half_turn(a.pitch_rad - b.pitch_rad).abs() <= scale * SAME_BRANCH_RAD
+        && (a.stroke_rad - b.stroke_rad).abs() <= scale * SAME_POSE_RAD
+        && (a.deviation_rad - b.deviation_rad).abs() <= scale * SAME_POSE_RAD
+}
+
 /// Candidate exchange between consecutive frames of a chunk (forward, then backward):
-/// each admissible candidate of a neighbour whose pitch branch frame `i` lacks is refined
-/// in frame `i` by descent from the neighbour's angles and added. The per-frame pitch scan
-/// can miss the true branch altogether near stroke reversal (where a plate and its mirror
-/// image fit three orthogonal silhouettes almost equally); a wing cannot turn through
-/// tens of degrees in 1/7002 s, so the neighbour's branch is a better start there. Only
-/// missing branches cost a refinement, so the common case adds no silhouette evaluations.
+/// each admissible candidate of a neighbour whose branch frame `i` lacks (see
+/// [`same_branch`]) is refined in frame `i` by descent from the neighbour's angles and
+/// added. The per-frame pitch scan can miss the true branch altogether near stroke
+/// reversal (where a plate and its mirror image fit three orthogonal silhouettes almost
+/// equally), and where an occlusion adds hull around a wing the hull's plane, the scan's
+/// start, can be tens of degrees off in stroke; a wing cannot move that far in 1/7002 s,
+/// so the neighbour's pose is a better start there. Only missing poses cost a refinement,
+/// so the common case adds no silhouette evaluations.
 fn exchange_candidates(
     cams: &[Camera],
-    p: &DigitizeParams,
-    voxel_m: f64,
-    frames: &mut [(Option<&[Mask]>, Option<FrameFit>)],
+    chord: Option<&ChordTable>,
+    frames: &mut [(Option<&[Integral]>, Option<FrameFit>)],
 ) {
-    let Some(m) = &p.morphology else {
+    let Some(chord) = chord else {
         return;
     };
-    let chord = m.chord_table();
     let n = frames.len();
     let order: Vec<(usize, usize)> = (1..n)
         .map(|i| (i - 1, i))
@@ -253,7 +299,7 @@ fn exchange_candidates(
         if fj.record.frame.abs_diff(fi.record.frame) != 1 {
             continue;
         }
-        let Some(masks) = frames[i].0 else {
+        let Some(sats) = frames[i].0 else {
             continue;
         };
         let mut add: [Candidates; 2] = [Vec::new(), Vec::new()];
@@ -265,27 +311,21 @@ fn exchange_candidates(
             let starts: Vec<WingAngles> = fj.cands[k]
                 .iter()
                 .filter(|c| c.1 >= best_j - CONTINUITY_TOLERANCE)
-                .filter(|c| {
-                    fi.cands[k].iter().all(|d| {
-                        wrap_half_turn(c.0.pitch_rad - d.0.pitch_rad).abs() > SAME_BRANCH_RAD
-                    })
-                })
+                .filter(|c| fi.cands[k].iter().all(|d| !same_branch(&c.0, &d.0, 1.0)))
                 .map(|c| c.0)
                 .collect();
             if starts.is_empty() {
                 continue;
             }
-            let prob = ctx.problem(cams, masks, &chord, voxel_m);
-            *slot = prob.refine_from(&ctx.voxels, &starts);
+            let prob = ctx.problem(cams, sats, chord);
+            *slot = prob.refine_from(&starts);
         }
         let Some(fi) = &mut frames[i].1 else {
             continue;
         };
         for (k, new) in add.into_iter().enumerate() {
             for c in new {
-                if fi.cands[k].iter().all(|d| {
-                    wrap_half_turn(c.0.pitch_rad - d.0.pitch_rad).abs() > 0.5 * SAME_BRANCH_RAD
-                }) {
+                if fi.cands[k].iter().all(|d| !same_branch(&c.0, &d.0, 0.5)) {
                     fi.cands[k].push(c);
                 }
             }
@@ -359,10 +399,18 @@ pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAn
 }
 
 /// Consecutive frames per block of the body pass: one full body search per block, local
-/// searches seeded from the previous frame for the rest. Blocks run in parallel, so a
-/// block much longer than a chunk per thread would idle threads; 8 keeps the full searches
-/// to an eighth of the frames.
-pub const SEED_BLOCK_FRAMES: usize = 8;
+/// searches seeded from the previous estimate for the rest. Blocks run in parallel, so a
+/// block much longer than a chunk per thread would idle threads: a 64-frame chunk with
+/// its margins holds three or four blocks of 32.
+pub const SEED_BLOCK_FRAMES: usize = 32;
+
+/// Frames between body estimates in the body pass (frames whose index is a multiple of
+/// this). The body pose a frame is digitized with is a line fitted through the estimates
+/// of the frames around it where the wings are clear of the body (see `smoothed_poses`),
+/// and a body moves smoothly over a wingbeat (35 frames of the 7002 frames/s benchmark),
+/// so every fourth frame gives that line nine estimates to choose from at a quarter of the
+/// cost. A divisor of [`SEED_BLOCK_FRAMES`].
+pub const BODY_STRIDE: usize = 4;
 
 /// One frame's unconstrained body estimate: origin, long axis, template fill.
 type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
@@ -432,7 +480,8 @@ where
     let mut bad = Vec::new();
     // Hulls and body estimates of frames `lo..lo + hulls.len()`, kept from one chunk to the
     // next so the margin a chunk shares with the one before is carved and body-fitted once.
-    let mut hulls: Vec<Result<(Vec<Mask>, Hull), DigitizeError>> = Vec::new();
+    let mut hulls: Vec<Result<Carved, DigitizeError>> = Vec::new();
+    let chord = p.morphology.as_ref().map(ModelInsect::chord_table);
     let mut first: Vec<Option<BodyEstimate>> = Vec::new();
     let mut lo = 0;
     let mut start = 0;
@@ -449,13 +498,14 @@ where
         hulls.par_extend(
             (have..hi)
                 .into_par_iter()
-                .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i).map(|h| (m, h)))),
+                .map(|i| masks(i).and_then(|m| carve_frame(cams, m, p, i))),
         );
-        // Unconstrained body estimates of the new frames, in parallel blocks of consecutive
-        // frames aligned on multiples of SEED_BLOCK_FRAMES (so a frame's estimate does not
-        // depend on where the chunks fall): the first frame of a block (or one after a
-        // failure) gets the full search, the others a local search seeded from the frame
-        // before (see `segment_seeded`); the wing split waits for the second pass.
+        // Unconstrained body estimates of the new frames (every BODY_STRIDE-th), in
+        // parallel blocks of consecutive frames aligned on multiples of SEED_BLOCK_FRAMES
+        // (so a frame's estimate does not depend on where the chunks fall): the first
+        // estimate of a block (or one after a failure) gets the full search, the others a
+        // local search seeded from the estimate before (see `segment_seeded`); the wing
+        // split waits for the second pass.
         let blocks: Vec<(usize, usize)> = {
             let mut b = Vec::new();
             let mut s = have;
@@ -466,7 +516,10 @@ where
             }
             b
         };
-        let carried_seed = first.last().copied().flatten();
+        let carried_seed = (lo..have)
+            .rev()
+            .find(|f| f % BODY_STRIDE == 0)
+            .and_then(|f| first[f - lo]);
         let new_first: Vec<Option<BodyEstimate>> = blocks
             .into_par_iter()
             .flat_map_iter(|(s, e)| {
@@ -477,9 +530,13 @@ where
                 };
                 let mut out = Vec::with_capacity(e - s);
                 for i in s..e {
-                    let est = hulls[i - lo].as_ref().ok().and_then(|(_, h)| {
+                    if i % BODY_STRIDE != 0 {
+                        out.push(None);
+                        continue;
+                    }
+                    let est = hulls[i - lo].as_ref().ok().and_then(|c| {
                         let seed = prev.map(|(o, a, f)| ((o, a), f));
-                        let (o, b, f) = body_estimate(h, &p.segment, seed, i).ok()?;
+                        let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
                         Some((o, b.column(0).into(), f))
                     });
                     prev = est;
@@ -497,7 +554,15 @@ where
                 let k = i - lo;
                 let pose = prior[k].map(|(o, a)| (o, if a.dot(&fwd_hint) < 0.0 { -a } else { a }));
                 let r = match &hulls[k] {
-                    Ok((m, h)) => fit_frame(cams, m, h, p, i, i as f64 / frame_rate_hz, pose),
+                    Ok(c) => fit_frame(
+                        cams,
+                        c,
+                        chord.as_ref(),
+                        p,
+                        i,
+                        i as f64 / frame_rate_hz,
+                        pose,
+                    ),
                     Err(e) => Err(DigitizeError::Frame {
                         frame: i,
                         reason: e.to_string(),
@@ -507,18 +572,18 @@ where
                 r
             })
             .collect();
-        let mut fits: Vec<(Option<&[Mask]>, Option<FrameFit>)> = Vec::with_capacity(res.len());
+        let mut fits: Vec<(Option<&[Integral]>, Option<FrameFit>)> = Vec::with_capacity(res.len());
         for (k, r) in res.into_iter().enumerate() {
-            let masks = hulls[start - lo + k]
+            let sats = hulls[start - lo + k]
                 .as_ref()
                 .ok()
-                .map(|(m, _)| m.as_slice());
+                .map(|c| c.sats.as_slice());
             match r {
-                Ok(f) => fits.push((masks, Some(f))),
+                Ok(f) => fits.push((sats, Some(f))),
                 Err(e) => bad.push(e),
             }
         }
-        exchange_candidates(cams, p, p.carve.voxel_m, &mut fits);
+        exchange_candidates(cams, chord.as_ref(), &mut fits);
         ok.extend(
             fits.into_iter()
                 .filter_map(|f| f.1)

@@ -166,6 +166,27 @@ mod tests {
 /// `coverage` is the fraction of the wing's silhouette pixels hit by the projected plate
 /// and `inside` the fraction of plate samples that fall on silhouette in every view.
 /// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
+/// Refinement of a wing's angles by silhouette consistency.
+///
+/// The visual hull of a thin wing seen by three orthogonal cameras is a thick slab at most
+/// stroke angles (its cross-section is the box that bounds the chord), so a plane fitted to
+/// hull voxels is biased towards the cameras' axes, mostly in pitch. The wing itself is a
+/// thin plate of known planform: among plates hinged at the hinge, the right one projects
+/// inside every silhouette and covers the silhouette pixels of the wing's voxels. This
+/// searches stroke, deviation and pitch (pitch scan over the half turn, then coordinate
+/// descent on all three) for the best `coverage + inside` score, where, averaged over the
+/// views, `coverage` is the fraction of the wing's silhouette pixels the projected plate
+/// touches and `inside` the fraction of the pixels it touches that are silhouette.
+/// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
+///
+/// The plate is scored by rasterizing its outline rather than by sampling its surface: a
+/// plane maps to each image by a homography, so the outline's vertices project exactly and
+/// its edges stay straight, and the pixels the plate touches are, row by row, the span
+/// between the outline's leftmost and rightmost points in that row (conservative
+/// rasterization of a convex outline; the planform's chord, a beta function with exponents
+/// above 1, is concave, so the plate is convex). Counting target and silhouette pixels in a
+/// span costs two row prefix sums, so a score costs the plate's height in pixels per view,
+/// not its area.
 pub mod refine {
     use std::collections::HashMap;
 
@@ -173,15 +194,109 @@ pub mod refine {
 
     use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
     use crate::camera::Camera;
-    use crate::silhouette::Mask;
+    use crate::silhouette::Integral;
     use crate::synth::ChordTable;
+
+    /// Span stations of the plate outline (each gives a leading and a trailing vertex). The
+    /// chord between stations is replaced by its chord line; with 24 stations over 0.7 R the
+    /// sagitta of the chord curve is below a tenth of a pixel at 100 px per wing length.
+    const OUTLINE_STATIONS: usize = 24;
+
+    /// Most image rows a projected plate may span before the view is scored as missed (a
+    /// plate many times the image is a pose far outside any camera's view).
+    const MAX_ROWS: f64 = 8192.0;
+
+    /// The silhouette pixels of one wing's voxels in each view: what the plate must cover.
+    #[derive(Debug, Clone)]
+    pub struct Targets {
+        views: Vec<Target>,
+    }
+
+    /// One view's target pixels over their bounding box, as row prefix counts.
+    #[derive(Debug, Clone)]
+    struct Target {
+        c0: i64,
+        r0: i64,
+        w: i64,
+        h: i64,
+        /// Row `r`'s targets in columns `c0..c0 + j`: `pre[r * (w + 1) + j]`.
+        pre: Vec<u32>,
+        n: u32,
+    }
+
+    impl Target {
+        /// Targets in row `row`, columns `c0..c1`.
+        fn count_row(&self, row: i64, c0: i64, c1: i64) -> u32 {
+            let r = row - self.r0;
+            if r < 0 || r >= self.h {
+                return 0;
+            }
+            let a = (c0 - self.c0).clamp(0, self.w);
+            let b = (c1 - self.c0).clamp(0, self.w);
+            if b <= a {
+                return 0;
+            }
+            let base = (r * (self.w + 1)) as usize;
+            self.pre[base + b as usize] - self.pre[base + a as usize]
+        }
+    }
+
+    impl Targets {
+        /// The pixels hit by the centres of `voxels` in each camera. `None` if there are no
+        /// voxels.
+        pub fn new(cams: &[Camera], voxels: &[Vector3<f64>]) -> Option<Self> {
+            if voxels.is_empty() {
+                return None;
+            }
+            let views = cams
+                .iter()
+                .map(|cam| {
+                    let px: Vec<(i64, i64)> = voxels
+                        .iter()
+                        .filter_map(|v| cam.project(v).and_then(|uv| cam.pixel_index(&uv)))
+                        .map(|(c, r)| (c as i64, r as i64))
+                        .collect();
+                    let c0 = px.iter().map(|p| p.0).min().unwrap_or(0);
+                    let r0 = px.iter().map(|p| p.1).min().unwrap_or(0);
+                    let c1 = px.iter().map(|p| p.0).max().unwrap_or(-1);
+                    let r1 = px.iter().map(|p| p.1).max().unwrap_or(-1);
+                    let (w, h) = ((c1 - c0 + 1).max(0), (r1 - r0 + 1).max(0));
+                    let mut flag = vec![false; (w * h) as usize];
+                    for (c, r) in &px {
+                        flag[((r - r0) * w + (c - c0)) as usize] = true;
+                    }
+                    let mut pre = vec![0u32; (h * (w + 1)) as usize];
+                    let mut n = 0;
+                    for r in 0..h as usize {
+                        let row = &flag[r * w as usize..(r + 1) * w as usize];
+                        let out = &mut pre[r * (w as usize + 1)..(r + 1) * (w as usize + 1)];
+                        for (j, f) in row.iter().enumerate() {
+                            out[j + 1] = out[j] + u32::from(*f);
+                        }
+                        n += out[w as usize];
+                    }
+                    Target {
+                        c0,
+                        r0,
+                        w,
+                        h,
+                        pre,
+                        n,
+                    }
+                })
+                .collect();
+            Some(Self { views })
+        }
+    }
 
     /// The plate model and what it is compared with.
     pub struct PlateProblem<'a> {
         /// Cameras.
         pub cams: &'a [Camera],
-        /// Silhouettes, one per camera.
-        pub masks: &'a [Mask],
+        /// Summed-area tables of the silhouettes, one per camera.
+        pub sats: &'a [Integral],
+        /// The wing's silhouette pixels (of its voxels beyond `r_min_frac` R of the hinge).
+        pub targets: &'a Targets,
         /// Stroke-plane frame in world (columns).
         pub stroke_plane: Matrix3<f64>,
         /// Hinge position, m.
@@ -194,130 +309,46 @@ pub mod refine {
         pub wing_length_m: f64,
         /// Only the plate beyond this span fraction is compared (the root merges with the body).
         pub r_min_frac: f64,
-        /// Sample spacing on the plate, m (about a pixel footprint).
-        pub step_m: f64,
-    }
-
-    /// Flag of a silhouette pixel of the wing's voxels in [`Local`]'s window.
-    const TARGET: u8 = 2;
-
-    struct Local {
-        c0: i64,
-        r0: i64,
-        w: i64,
-        h: i64,
-        flags: Vec<u8>,
-        n_target: usize,
-        hit: Vec<u32>,
-        /// Target pixels hit by the plate being scored.
-        covered: usize,
-        /// Image width and height, pixels.
-        width: f64,
-        height: f64,
     }
 
     impl PlateProblem<'_> {
-        /// Plate samples (span, chord position) every `step_m`.
-        fn plate(&self, step_m: f64) -> Vec<(f64, f64)> {
-            let mut pts = Vec::new();
+        /// The plate outline beyond `r_min_frac`, (span, chord position) counter-clockwise:
+        /// leading edge root to tip, trailing edge tip to root.
+        fn outline(&self) -> Vec<(f64, f64)> {
             let r = self.wing_length_m;
-            let cmax = self.chord.max_m();
-            let nx = ((r * (1.0 - self.r_min_frac)) / step_m).ceil() as usize;
-            let ny = (cmax / step_m).ceil() as usize;
-            for i in 0..=nx {
-                let xi = r * self.r_min_frac + i as f64 * step_m;
-                let c = self.chord.chord_m(xi / r);
-                for j in 0..=ny {
-                    let eta = -0.5 * cmax + j as f64 * step_m;
-                    if eta.abs() <= 0.5 * c {
-                        pts.push((xi, eta));
-                    }
-                }
-            }
-            pts
+            let r0 = self.r_min_frac * r;
+            let xs: Vec<f64> = (0..=OUTLINE_STATIONS)
+                .map(|i| r0 + (r - r0) * i as f64 / OUTLINE_STATIONS as f64)
+                .collect();
+            let half = |x: f64| 0.5 * self.chord.chord_m(x / r);
+            xs.iter()
+                .map(|&x| (x, half(x)))
+                .chain(xs.iter().rev().map(|&x| (x, -half(x))))
+                .collect()
         }
 
-        /// The silhouette score of plates against the silhouette pixels of `wing_voxels`
-        /// (those at least `r_min_frac` R from the hinge); `None` if there are none.
-        fn scorer(&self, wing_voxels: &[Vector3<f64>]) -> Option<Scorer<'_>> {
-            let r_min = self.r_min_frac * self.wing_length_m;
-            let outboard: Vec<&Vector3<f64>> = wing_voxels
-                .iter()
-                .filter(|v| (*v - self.hinge_m).norm() >= r_min)
-                .collect();
-            if outboard.is_empty() {
-                return None;
-            }
-            let locals: Vec<Local> = self
-                .cams
-                .iter()
-                .zip(self.masks)
-                .map(|(cam, mask)| {
-                    let px: Vec<(i64, i64)> = outboard
-                        .iter()
-                        .filter_map(|v| cam.project(v).and_then(|uv| cam.pixel_index(&uv)))
-                        .map(|(c, r)| (c as i64, r as i64))
-                        .collect();
-                    let pad = 40;
-                    let c0 = px.iter().map(|p| p.0).min().unwrap_or(0) - pad;
-                    let r0 = px.iter().map(|p| p.1).min().unwrap_or(0) - pad;
-                    let c1 = px.iter().map(|p| p.0).max().unwrap_or(0) + pad;
-                    let r1 = px.iter().map(|p| p.1).max().unwrap_or(0) + pad;
-                    let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
-                    // bit 0: silhouette (a copy of the window, so the inner loop reads one
-                    // small array), bit 1: target
-                    let mut flags: Vec<u8> = (0..h)
-                        .flat_map(|r| (0..w).map(move |c| (c, r)))
-                        .map(|(c, r)| u8::from(mask.get(c + c0, r + r0)))
-                        .collect();
-                    for (c, r) in &px {
-                        flags[((r - r0) * w + (c - c0)) as usize] |= TARGET;
-                    }
-                    let n_target = flags.iter().filter(|f| **f & TARGET != 0).count();
-                    Local {
-                        c0,
-                        r0,
-                        w,
-                        h,
-                        flags,
-                        n_target,
-                        hit: vec![0; (w * h) as usize],
-                        covered: 0,
-                        width: cam.width_px as f64,
-                        height: cam.height_px as f64,
-                    }
-                })
-                .collect();
-            Some(Scorer {
+        fn scorer(&self) -> Scorer<'_> {
+            Scorer {
                 prob: self,
-                plate: self.plate(self.step_m),
-                coarse: self.plate(2.0 * self.step_m),
-                locals,
+                outline: self.outline(),
                 homs: self.cams.iter().map(Camera::homogeneous).collect(),
-                coarse_mode: false,
-                stamp: 0,
-            })
+                img: Vec::new(),
+                spans: Vec::new(),
+            }
         }
 
-        /// Refines `init` against the silhouette pixels of `wing_voxels`. Returns up to two
-        /// candidates (angles, score), best first: the two best-separated peaks of the
-        /// pitch scan, each refined. Three orthogonal views can leave a plate and its
-        /// mirror image about a camera axis almost equally consistent; the caller picks
-        /// between them by continuity in time.
-        pub fn refine(
-            &self,
-            wing_voxels: &[Vector3<f64>],
-            init: WingAngles,
-        ) -> Vec<(WingAngles, f64)> {
-            let Some(mut sc) = self.scorer(wing_voxels) else {
-                return vec![(init, 0.0)];
-            };
-            // coarse pitch scan with the hull's stroke and deviation
+        /// Refines `init`. Returns up to two candidates (angles, score), best first: the two
+        /// best-separated peaks of the pitch scan, each refined. Three orthogonal views can
+        /// leave a plate and its mirror image about a camera axis almost equally
+        /// consistent; the caller picks between them by continuity in time.
+        pub fn refine(&self, init: WingAngles) -> Vec<(WingAngles, f64)> {
+            let mut sc = self.scorer();
+            // pitch scan with the hull's stroke and deviation
             let scan: Vec<(f64, f64)> = (0..90)
                 .map(|k| {
                     let mut a = init;
                     a.pitch_rad = (-90.0 + 2.0 * k as f64).to_radians();
-                    (a.pitch_rad, sc.score_coarse(&a))
+                    (a.pitch_rad, sc.score(&a))
                 })
                 .collect();
             let n = scan.len();
@@ -354,121 +385,94 @@ pub mod refine {
 
         /// Refines each of `starts` by coordinate descent alone (no pitch scan): the
         /// candidates a neighbouring frame suggests. Returns (angles, score) per start, in
-        /// order; empty if no wing voxel lies outboard.
-        pub fn refine_from(
-            &self,
-            wing_voxels: &[Vector3<f64>],
-            starts: &[WingAngles],
-        ) -> Vec<(WingAngles, f64)> {
-            let Some(mut sc) = self.scorer(wing_voxels) else {
-                return Vec::new();
-            };
+        /// order.
+        pub fn refine_from(&self, starts: &[WingAngles]) -> Vec<(WingAngles, f64)> {
+            let mut sc = self.scorer();
             starts.iter().map(|a| sc.descend(*a)).collect()
+        }
+
+        /// The score of the plate at angles `a` (see the module docs), in [0, 2].
+        pub fn score(&self, a: &WingAngles) -> f64 {
+            self.scorer().score(a)
         }
     }
 
-    /// Plate score against one wing's silhouette pixels, with its scratch buffers.
+    /// Plate score with its scratch buffers.
     struct Scorer<'a> {
         prob: &'a PlateProblem<'a>,
-        plate: Vec<(f64, f64)>,
-        /// Samples at twice the spacing (a quarter as many), for the pitch scan.
-        coarse: Vec<(f64, f64)>,
-        locals: Vec<Local>,
+        outline: Vec<(f64, f64)>,
         /// Each camera's homogeneous projection matrix.
         homs: Vec<Matrix3x4<f64>>,
-        /// Whether the descent currently scores on the coarse plate.
-        coarse_mode: bool,
-        stamp: u32,
+        /// Projected outline (column, image row).
+        img: Vec<(f64, f64)>,
+        /// Per image row of the projected plate: leftmost and rightmost column.
+        spans: Vec<(f64, f64)>,
+    }
+
+    /// Floor of `x` as an integer without a libm call (saturating far outside i64).
+    fn floor_i64(x: f64) -> i64 {
+        let t = x as i64;
+        t - i64::from((t as f64) > x)
     }
 
     impl Scorer<'_> {
         /// `coverage + inside` of the plate at angles `a` (see the module docs).
         fn score(&mut self, a: &WingAngles) -> f64 {
-            let plate = std::mem::take(&mut self.plate);
-            let s = self.score_on(&plate, a);
-            self.plate = plate;
-            s
-        }
-
-        /// The score with the plate `coarse_mode` selects.
-        fn score_mode(&mut self, a: &WingAngles) -> f64 {
-            if self.coarse_mode {
-                self.score_coarse(a)
-            } else {
-                self.score(a)
-            }
-        }
-
-        /// The score with the coarse plate: coverage is then about a quarter of the full
-        /// plate's (one sample per two pixels each way), but where the peaks of the pitch
-        /// scan lie is kept, at a quarter of the cost; the descent that follows uses the
-        /// full plate.
-        fn score_coarse(&mut self, a: &WingAngles) -> f64 {
-            let plate = std::mem::take(&mut self.coarse);
-            let s = self.score_on(&plate, a);
-            self.coarse = plate;
-            s
-        }
-
-        fn score_on(&mut self, plate: &[(f64, f64)], a: &WingAngles) -> f64 {
             let pr = self.prob;
-            self.stamp += 1;
-            let stamp = self.stamp;
             let [c, s, _] = wing_axes(pr.side, a);
             let (c, s) = (pr.stroke_plane * c, pr.stroke_plane * s);
-            // The plate point hinge + xi s + eta c has homogeneous image
-            // P (hinge, 1) + xi P (s, 0) + eta P (c, 0): three vectors per camera and
-            // pose, then two multiply-adds per coordinate per sample.
-            let maps: Vec<[Vector3<f64>; 3]> = self
-                .homs
-                .iter()
-                .map(|p| {
-                    let m = p.fixed_view::<3, 3>(0, 0);
-                    [m * pr.hinge_m + p.column(3), m * s, m * c]
-                })
-                .collect();
-            let mut inside = 0usize;
-            for (xi, eta) in plate {
-                let mut all_in = true;
-                for (k, loc) in self.locals.iter_mut().enumerate() {
-                    let [o, ds, dc] = &maps[k];
+            let nv = self.homs.len().max(1) as f64;
+            let (mut coverage, mut inside) = (0.0, 0.0);
+            for (k, p) in self.homs.iter().enumerate() {
+                let m = p.fixed_view::<3, 3>(0, 0);
+                // The plate point hinge + xi s + eta c has homogeneous image
+                // P (hinge, 1) + xi P (s, 0) + eta P (c, 0).
+                let (o, ds, dc) = (m * pr.hinge_m + p.column(3), m * s, m * c);
+                let height = pr.cams[k].height_px as f64;
+                self.img.clear();
+                let mut missed = false;
+                for (xi, eta) in &self.outline {
                     let hw = o + ds * *xi + dc * *eta;
                     if hw.z.abs() < 1e-300 {
-                        all_in = false;
-                        continue;
+                        missed = true;
+                        break;
                     }
-                    let u = hw.x / hw.z;
-                    let r = loc.height - hw.y / hw.z;
-                    // floor(u) in [0, width) exactly when u is, and truncation is the
-                    // floor there (as in Camera::pixel_index)
-                    if !(u >= 0.0 && r >= 0.0 && u < loc.width && r < loc.height) {
-                        all_in = false;
-                        continue;
-                    }
-                    let (col, row) = (u as i64, r as i64);
-                    let (lc, lr) = (col - loc.c0, row - loc.r0);
-                    if lc >= 0 && lr >= 0 && lc < loc.w && lr < loc.h {
-                        let i = (lr * loc.w + lc) as usize;
-                        let f = loc.flags[i];
-                        all_in &= f & 1 != 0;
-                        if f & TARGET != 0 && loc.hit[i] != stamp {
-                            loc.hit[i] = stamp;
-                            loc.covered += 1;
-                        }
-                    } else {
-                        let m = &pr.masks[k];
-                        all_in &= m.data[row as usize * m.width as usize + col as usize];
-                    }
+                    self.img.push((hw.x / hw.z, height - hw.y / hw.z));
                 }
-                inside += usize::from(all_in);
+                let (rmin, rmax) = self.img.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                    (lo.min(p.1), hi.max(p.1))
+                });
+                let span_ok =
+                    (rmax - rmin).partial_cmp(&MAX_ROWS) == Some(std::cmp::Ordering::Less);
+                // a NaN span is no span
+                if missed || !span_ok {
+                    continue;
+                }
+                let k0 = floor_i64(rmin);
+                let nrows = (floor_i64(rmax) - k0 + 1) as usize;
+                self.spans.clear();
+                self.spans.resize(nrows, (f64::MAX, f64::MIN));
+                let n = self.img.len();
+                for e in 0..n {
+                    let (a, b) = (self.img[e], self.img[(e + 1) % n]);
+                    rasterize_edge(a, b, k0, &mut self.spans);
+                }
+                let (sat, tgt) = (&pr.sats[k], &pr.targets.views[k]);
+                let (mut touched, mut sil, mut hit) = (0u64, 0u64, 0u64);
+                for (i, &(umin, umax)) in self.spans.iter().enumerate() {
+                    if umin > umax {
+                        continue;
+                    }
+                    let row = k0 + i as i64;
+                    let (c0, c1) = (floor_i64(umin), floor_i64(umax) + 1);
+                    touched += (c1 - c0) as u64;
+                    sil += u64::from(sat.count(c0, c1, row, row + 1));
+                    hit += u64::from(tgt.count_row(row, c0, c1));
+                }
+                coverage += hit as f64 / f64::from(tgt.n.max(1));
+                inside += sil as f64 / touched.max(1) as f64;
             }
-            let cov: f64 = self
-                .locals
-                .iter_mut()
-                .map(|l| std::mem::take(&mut l.covered) as f64 / l.n_target.max(1) as f64)
-                .sum::<f64>()
-                / self.locals.len() as f64;
-            cov + inside as f64 / plate.len().max(1) as f64
+            (coverage + inside) / nv
         }
 
         /// Coordinate descent on stroke, deviation and pitch from `start`, steps 2, 1, 0.5
@@ -484,14 +488,9 @@ pub mod refine {
             };
             let mut seen: HashMap<[i64; 3], f64> = HashMap::new();
             let mut best = start;
-            let mut best_s = 0.0;
-            for (step_deg, coarse) in [(2.0f64, true), (1.0, true), (0.5, false), (0.25, false)] {
-                if coarse != self.coarse_mode || seen.is_empty() {
-                    self.coarse_mode = coarse;
-                    seen.clear();
-                    best_s = self.score_mode(&best);
-                    seen.insert(key(&best), best_s);
-                }
+            let mut best_s = self.score(&best);
+            seen.insert(key(&best), best_s);
+            for step_deg in [2.0f64, 1.0, 0.5, 0.25] {
                 let st = step_deg.to_radians();
                 for _ in 0..12 {
                     let mut improved = false;
@@ -512,7 +511,7 @@ pub mod refine {
                         let s = match seen.get(&key(&a)) {
                             Some(s) => *s,
                             None => {
-                                let s = self.score_mode(&a);
+                                let s = self.score(&a);
                                 seen.insert(key(&a), s);
                                 s
                             }
@@ -530,6 +529,79 @@ pub mod refine {
             }
             best.pitch_rad = wrap_half_turn(best.pitch_rad);
             (best, best_s)
+        }
+    }
+
+    /// Widens the row spans (`spans[i]` for image row `k0 + i`, as leftmost and rightmost
+    /// column) by the part of segment `a`-`b` (column, row) that lies in each row.
+    fn rasterize_edge(a: (f64, f64), b: (f64, f64), k0: i64, spans: &mut [(f64, f64)]) {
+        let (lo, hi) = if a.1 <= b.1 { (a, b) } else { (b, a) };
+        let (r0, r1) = (floor_i64(lo.1), floor_i64(hi.1));
+        let mut widen = |row: i64, u0: f64, u1: f64| {
+            let s = &mut spans[(row - k0) as usize];
+            s.0 = s.0.min(u0.min(u1));
+            s.1 = s.1.max(u0.max(u1));
+        };
+        if r0 == r1 {
+            widen(r0, lo.0, hi.0);
+            return;
+        }
+        let slope = (hi.0 - lo.0) / (hi.1 - lo.1);
+        let mut u = lo.0;
+        for row in r0..=r1 {
+            let end = ((row + 1) as f64).min(hi.1);
+            let u_end = lo.0 + slope * (end - lo.1);
+            widen(row, u, u_end);
+            u = u_end;
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        /// The row spans of a rasterized triangle hold every pixel it overlaps and no
+        /// pixel it misses: checked against a dense point sampling of the triangle (every
+        /// sampled pixel is in a span) and against the spans' ends (each end pixel holds a
+        /// point of the triangle, found by clipping).
+        #[test]
+        fn rasterized_spans_are_the_touched_pixels() {
+            let tri = [(3.3, 1.2), (17.8, 6.6), (7.1, 14.9)];
+            let k0 = 1;
+            let mut spans = vec![(f64::MAX, f64::MIN); 14];
+            for e in 0..3 {
+                rasterize_edge(tri[e], tri[(e + 1) % 3], k0, &mut spans);
+            }
+            // within `tol` px of the triangle (edges are under 20 px long)
+            let near = |u: f64, v: f64, tol: f64| {
+                (0..3).all(|e| {
+                    let (a, b) = (tri[e], tri[(e + 1) % 3]);
+                    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+                    (b.0 - a.0) * (v - a.1) - (b.1 - a.1) * (u - a.0) >= -tol * len
+                })
+            };
+            let inside = |u: f64, v: f64| near(u, v, 0.0);
+            // every pixel holding a sample point of the triangle is in its row's span
+            let n = 400;
+            for i in 0..=n {
+                for j in 0..=n {
+                    let (u, v) = (20.0 * i as f64 / n as f64, 16.0 * j as f64 / n as f64);
+                    if inside(u, v) {
+                        let (c, r) = (u.floor(), v.floor() as i64);
+                        let s = spans[(r - k0) as usize];
+                        assert!(s.0.floor() <= c && c <= s.1.floor(), "({u}, {v}) outside");
+                    }
+                }
+            }
+            // each span end lies on the triangle (so no pixel outside it is counted): within
+            // 0.01 px of it at one of 101 rows through the strip (0.01 apart)
+            for (i, s) in spans.iter().enumerate() {
+                let r = (k0 + i as i64) as f64;
+                for u in [s.0, s.1] {
+                    let hit = (0..=100).any(|t| near(u, r + t as f64 / 100.0, 0.01));
+                    assert!(hit, "row {r}: end {u} is not on the triangle");
+                }
+            }
         }
     }
 }

@@ -5,7 +5,9 @@
 //! (published.toml [digitization]); the targets here are 2 deg and 5 deg.
 
 use haltere_digitize::angles::Side;
-use haltere_digitize::pipeline::{AngleRecord, DigitizeParams, digitize_sequence, score};
+use haltere_digitize::pipeline::{
+    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, score,
+};
 use haltere_digitize::synth::{Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_masks};
 
 struct Case {
@@ -25,7 +27,7 @@ fn run(case: &Case) -> haltere_digitize::pipeline::Score {
     let occlusion = case
         .occlusion
         .then(|| Occlusion::over_left_wing(m, &case.kin, 0, 20.0));
-    let params = DigitizeParams::for_model(m, pixel_m);
+    let params = DigitizeParams::for_model(m, DEFAULT_VOXEL_PIXELS * pixel_m);
     let truth: Vec<AngleRecord> = (0..case.frames)
         .map(|i| {
             let t = i as f64 / fps;

@@ -7,8 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use haltere_digitize::camera::{Camera, Projection, read_dlt_csv, write_dlt_csv};
 use haltere_digitize::pipeline::{
-    AngleRecord, DigitizeParams, digitize_sequence, read_angles_csv, score, search_centre,
-    write_angles_csv,
+    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, read_angles_csv, score,
+    search_centre, write_angles_csv,
 };
 use haltere_digitize::silhouette::{
     Grey, Mask, SilhouetteParams, apply_roi, extract, list_frames, median_background, read_grey,
@@ -50,7 +50,8 @@ struct RunArgs {
     /// size the body template and wing plate take.
     #[arg(long, default_value = "drosophila-male")]
     vehicle: String,
-    /// Voxel edge in m (default: one pixel footprint at the insect).
+    /// Voxel edge in m (default: two pixel footprints at the insect, the smallest over the
+    /// cameras).
     #[arg(long)]
     voxel_m: Option<f64>,
     /// Camera frame rate, Hz.
@@ -316,9 +317,11 @@ fn digitize(a: &RunArgs) -> Result<()> {
         None => {
             let m0 = masks(0)?;
             let c = search_centre(&cams, &m0).context("no silhouette in frame 0")?;
-            cams.iter()
-                .map(|cam| cam.pixel_footprint_m(&c))
-                .fold(f64::INFINITY, f64::min)
+            DEFAULT_VOXEL_PIXELS
+                * cams
+                    .iter()
+                    .map(|cam| cam.pixel_footprint_m(&c))
+                    .fold(f64::INFINITY, f64::min)
         }
     };
     let p = DigitizeParams::for_model(&model, voxel_m);
