@@ -63,7 +63,7 @@ impl DigitizeParams {
                 erosion_voxels: ((thorax_half_width / 3.0) / voxel_m).round().max(2.0) as usize,
                 body_exclusion_radius_m: Vector3::from(m.hinge_body_m).norm()
                     + 0.15 * m.wing_length_m,
-                min_wing_voxels: 20,
+                min_wing_voxels: min_wing_voxels(m.wing_length_m, voxel_m),
                 forward_hint: [1.0, 0.0, 0.0],
                 right_hint: [0.0, 1.0, 0.0],
                 wing_seed_distance_m: 0.6 * m.wing_length_m,
@@ -75,6 +75,14 @@ impl DigitizeParams {
             morphology: Some(m.clone()),
         }
     }
+}
+
+/// Fewest voxels a wing group (and a wing's outboard part) may have: the volume of 20
+/// voxels of R/100 (a patch of a wing one voxel thick, well under a hundredth of it), but
+/// at least 8 voxels, the fewest a plane fit through a coarse grid is still posed by.
+fn min_wing_voxels(wing_length_m: f64, voxel_m: f64) -> usize {
+    let fine = wing_length_m / 100.0;
+    (20.0 * (fine / voxel_m).powi(3)).round().max(8.0) as usize
 }
 
 /// One digitized frame.
@@ -122,7 +130,25 @@ pub fn digitize_frame(
 ) -> Result<AngleRecord, DigitizeError> {
     let carved = carve_frame(cams, masks.to_vec(), p, frame)?;
     let chord = p.morphology.as_ref().map(ModelInsect::chord_table);
-    fit_frame(cams, &carved, chord.as_ref(), p, frame, t_s, prior).map(|f| f.record)
+    let f = fit_frame(cams, &carved, chord.as_ref(), p, frame, t_s, prior)?;
+    match unfitted_wing(&f) {
+        Some(e) => Err(e),
+        None => Ok(f.record),
+    }
+}
+
+/// The error of a frame in which a wing has no candidate pose: its hull was too thin for a
+/// plane and no neighbouring frame gave it a start.
+fn unfitted_wing(f: &FrameFit) -> Option<DigitizeError> {
+    let k = f.cands.iter().position(Vec::is_empty)?;
+    Some(DigitizeError::Frame {
+        frame: f.record.frame,
+        reason: format!(
+            "{} wing: too few outboard voxels for a plane, and no neighbouring frame's pose to \
+             start from",
+            Side::BOTH[k].name()
+        ),
+    })
 }
 
 /// One frame's silhouettes as summed-area tables (all the wing refinement needs of them,
@@ -207,39 +233,44 @@ fn fit_frame(
     for (k, side) in Side::BOTH.iter().enumerate() {
         let h = p.hinge_body_m;
         let hinge = seg.body_origin_m + b * Vector3::new(h[0], side.sign() * h[1], h[2]);
-        let fit = fit_wing(
+        let hull_angles = fit_wing(
             &seg.wings[k],
             &hinge,
             p.outboard_min_m,
             p.segment.min_wing_voxels,
         )
-        .ok_or_else(|| fail(format!("{} wing: too few outboard voxels", side.name())))?;
-        let s = sp.transpose() * fit.span;
-        let n = sp.transpose() * fit.normal;
-        wings[k] = angles_from_axes(*side, &s, &n);
-        cands[k] = vec![(wings[k], 0.0)];
-        if let (Some(m), Some(chord)) = (&p.morphology, chord) {
-            let outboard: Vec<Vector3<f64>> = seg.wings[k]
-                .iter()
-                .filter(|v| (*v - hinge).norm() >= p.outboard_min_m)
-                .copied()
-                .collect();
-            let Some(targets) = Targets::new(cams, &outboard) else {
-                continue;
-            };
-            let ctx = WingContext {
-                stroke_plane: sp,
-                hinge_m: hinge,
-                targets,
-                side: *side,
-                wing_length_m: m.wing_length_m,
-                r_min_frac: p.outboard_min_m / m.wing_length_m,
-            };
-            let prob = ctx.problem(cams, &carved.sats, chord);
-            cands[k] = prob.refine(wings[k]);
-            wings[k] = cands[k][0].0;
-            context[k] = Some(ctx);
+        .map(|fit| {
+            let s = sp.transpose() * fit.span;
+            let n = sp.transpose() * fit.normal;
+            angles_from_axes(*side, &s, &n)
+        });
+        let too_few = || fail(format!("{} wing: too few outboard voxels", side.name()));
+        let (Some(m), Some(chord)) = (&p.morphology, chord) else {
+            wings[k] = hull_angles.ok_or_else(too_few)?;
+            cands[k] = vec![(wings[k], 0.0)];
+            continue;
+        };
+        let outboard: Vec<Vector3<f64>> = seg.wings[k]
+            .iter()
+            .filter(|v| (*v - hinge).norm() >= p.outboard_min_m)
+            .copied()
+            .collect();
+        let ctx = WingContext {
+            stroke_plane: sp,
+            hinge_m: hinge,
+            targets: Targets::new(cams, &outboard),
+            side: *side,
+            wing_length_m: m.wing_length_m,
+            r_min_frac: p.outboard_min_m / m.wing_length_m,
+        };
+        // A wing whose hull is too thin for a plane (edge-on, and partly lost to blur in a
+        // view) has no candidates of its own; the exchange with the neighbouring frames
+        // (see `exchange_candidates`) may start it from theirs.
+        if let Some(a) = hull_angles {
+            cands[k] = ctx.problem(cams, &carved.sats, chord).refine(a);
+            wings[k] = cands[k].first().map_or(a, |c| c.0);
         }
+        context[k] = Some(ctx);
     }
     Ok(FrameFit {
         record: AngleRecord { frame, t_s, wings },
@@ -252,6 +283,13 @@ fn fit_frame(
 /// continuity pass (the score is coverage + inside, at most 2; 0.05 is about the spread
 /// between a plate and its mirror image when both fit the silhouettes).
 const CONTINUITY_TOLERANCE: f64 = 0.05;
+
+/// Fraction of the sequence's median best score below which a wing's best plate counts as
+/// not explaining the silhouettes, and the frame is reported instead of kept. The score is
+/// coverage + inside, each averaged over the three views: a wing missing from one view
+/// costs the right plate at most a third of each term (a typical best of 1.75 falls to
+/// about 1.2), so a best below half the typical is inconsistent with more than one view.
+const POOR_FIT_FRACTION: f64 = 0.5;
 
 /// Pitch separation (mod 180 deg) below which two candidates count as the same branch.
 const SAME_BRANCH_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
@@ -288,50 +326,93 @@ fn exchange_candidates(
         return;
     };
     let n = frames.len();
+    let frame_no =
+        |f: &(Option<&[Integral]>, Option<FrameFit>)| f.1.as_ref().map(|x| x.record.frame);
     let order: Vec<(usize, usize)> = (1..n)
         .map(|i| (i - 1, i))
         .chain((0..n.saturating_sub(1)).rev().map(|i| (i + 1, i)))
         .collect();
     for (j, i) in order {
-        let (Some(fj), Some(fi)) = (&frames[j].1, &frames[i].1) else {
+        let (Some(a), Some(b)) = (frame_no(&frames[j]), frame_no(&frames[i])) else {
             continue;
         };
-        if fj.record.frame.abs_diff(fi.record.frame) != 1 {
+        if a.abs_diff(b) != 1 {
             continue;
         }
-        let Some(sats) = frames[i].0 else {
-            continue;
-        };
-        let mut add: [Candidates; 2] = [Vec::new(), Vec::new()];
-        for (k, slot) in add.iter_mut().enumerate() {
-            let Some(ctx) = &fi.context[k] else {
-                continue;
-            };
-            let best_j = fj.cands[k].first().map_or(0.0, |c| c.1);
-            let starts: Vec<WingAngles> = fj.cands[k]
+        let fj = frames[j].1.as_ref().expect("checked above");
+        let starts: [Vec<WingAngles>; 2] = std::array::from_fn(|k| {
+            let best = fj.cands[k].first().map_or(0.0, |c| c.1);
+            fj.cands[k]
                 .iter()
-                .filter(|c| c.1 >= best_j - CONTINUITY_TOLERANCE)
-                .filter(|c| fi.cands[k].iter().all(|d| !same_branch(&c.0, &d.0, 1.0)))
+                .filter(|c| c.1 >= best - CONTINUITY_TOLERANCE)
                 .map(|c| c.0)
-                .collect();
-            if starts.is_empty() {
-                continue;
-            }
-            let prob = ctx.problem(cams, sats, chord);
-            *slot = prob.refine_from(&starts);
-        }
-        let Some(fi) = &mut frames[i].1 else {
+                .collect()
+        });
+        offer(cams, chord, &mut frames[i], &starts);
+    }
+    // Where a frame's silhouettes hold little of a wing (edge-on and thinned by blur in a
+    // view, mid-rotation) neither neighbour's pose may lie in the basin of the right one,
+    // while the pose half way between them does (a wing's angles change smoothly over
+    // three frames): that is offered too.
+    for i in 1..n.saturating_sub(1) {
+        let nos = [i - 1, i, i + 1].map(|k| frame_no(&frames[k]));
+        let [Some(x), Some(y), Some(z)] = nos else {
             continue;
         };
-        for (k, new) in add.into_iter().enumerate() {
-            for c in new {
-                if fi.cands[k].iter().all(|d| !same_branch(&c.0, &d.0, 0.5)) {
-                    fi.cands[k].push(c);
-                }
-            }
-            fi.cands[k].sort_by(|a, b| b.1.total_cmp(&a.1));
-            fi.record.wings[k] = fi.cands[k].first().map_or(fi.record.wings[k], |c| c.0);
+        if y != x + 1 || z != y + 1 {
+            continue;
         }
+        let (before, after) = (
+            frames[i - 1].1.as_ref().expect("checked above"),
+            frames[i + 1].1.as_ref().expect("checked above"),
+        );
+        let starts: [Vec<WingAngles>; 2] =
+            std::array::from_fn(
+                |k| match (before.cands[k].first(), after.cands[k].first()) {
+                    (Some(a), Some(b)) => vec![WingAngles {
+                        stroke_rad: 0.5 * (a.0.stroke_rad + b.0.stroke_rad),
+                        deviation_rad: 0.5 * (a.0.deviation_rad + b.0.deviation_rad),
+                        pitch_rad: a.0.pitch_rad
+                            + 0.5 * wrap_half_turn(b.0.pitch_rad - a.0.pitch_rad),
+                    }],
+                    _ => Vec::new(),
+                },
+            );
+        offer(cams, chord, &mut frames[i], &starts);
+    }
+}
+
+/// Refines in `frame` each start of `starts` (per wing) whose pose the frame's candidates
+/// lack (see [`same_branch`]), by descent on the frame's silhouettes, and adds the results.
+fn offer(
+    cams: &[Camera],
+    chord: &ChordTable,
+    frame: &mut (Option<&[Integral]>, Option<FrameFit>),
+    starts: &[Vec<WingAngles>; 2],
+) {
+    let (Some(sats), Some(fi)) = (frame.0, &mut frame.1) else {
+        return;
+    };
+    for (k, starts) in starts.iter().enumerate() {
+        let Some(ctx) = &fi.context[k] else {
+            continue;
+        };
+        let missing: Vec<WingAngles> = starts
+            .iter()
+            .filter(|c| fi.cands[k].iter().all(|d| !same_branch(c, &d.0, 1.0)))
+            .copied()
+            .collect();
+        if missing.is_empty() {
+            continue;
+        }
+        let new = ctx.problem(cams, sats, chord).refine_from(&missing);
+        for c in new {
+            if fi.cands[k].iter().all(|d| !same_branch(&c.0, &d.0, 0.5)) {
+                fi.cands[k].push(c);
+            }
+        }
+        fi.cands[k].sort_by(|a, b| b.1.total_cmp(&a.1));
+        fi.record.wings[k] = fi.cands[k].first().map_or(fi.record.wings[k], |c| c.0);
     }
 }
 
@@ -340,15 +421,29 @@ pub type Candidates = Vec<(WingAngles, f64)>;
 
 /// Picks one candidate per frame so that the angle history is as continuous as possible
 /// (least total absolute change in rad, pitch modulo 180 deg) plus 10 rad per unit of
-/// score given up against the frame's best, among candidates scoring within `tolerance`
+/// score given up against the frame's best, among candidates scoring within a tolerance
 /// of it: a Viterbi pass over consecutive frames.
+///
+/// The tolerance is `tolerance` plus how far the frame's best falls short of the median
+/// best over the run. A frame whose best plate explains the silhouettes that much worse
+/// than a typical frame (a wing seen edge-on and lost to blur in one view, an occlusion)
+/// has its evidence weakened by about as much, so candidates within that distance are not
+/// told apart by it and continuity decides among them.
 pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAngles> {
+    let mut bests: Vec<f64> = cands
+        .iter()
+        .filter_map(|c| c.first())
+        .map(|x| x.1)
+        .collect();
+    bests.sort_by(f64::total_cmp);
+    let typical = bests.get(bests.len() / 2).copied().unwrap_or(0.0);
     let adm: Vec<Vec<(WingAngles, f64)>> = cands
         .iter()
         .map(|c| {
             let best = c.first().map(|x| x.1).unwrap_or(0.0);
+            let tol = tolerance + (typical - best).max(0.0);
             c.iter()
-                .filter(|x| x.1 >= best - tolerance)
+                .filter(|x| x.1 >= best - tol)
                 .map(|x| (x.0, 10.0 * (best - x.1)))
                 .collect()
         })
@@ -584,6 +679,12 @@ where
             }
         }
         exchange_candidates(cams, chord.as_ref(), &mut fits);
+        for f in &mut fits {
+            if let Some(e) = f.1.as_ref().and_then(unfitted_wing) {
+                bad.push(e);
+                f.1 = None;
+            }
+        }
         ok.extend(
             fits.into_iter()
                 .filter_map(|f| f.1)
@@ -591,6 +692,41 @@ where
         );
         start = end;
     }
+    // Frames where a wing's best plate explains the silhouettes far worse than in the
+    // sequence's typical frame are reported, not kept.
+    let typical: [f64; 2] = std::array::from_fn(|k| {
+        let mut b: Vec<f64> = ok
+            .iter()
+            .filter_map(|r| r.1[k].first())
+            .map(|c| c.1)
+            .collect();
+        b.sort_by(f64::total_cmp);
+        b.get(b.len() / 2).copied().unwrap_or(0.0)
+    });
+    ok.retain(|r| {
+        let poor = (0..2).find(|&k| {
+            r.1[k]
+                .first()
+                .is_some_and(|c| c.1 < POOR_FIT_FRACTION * typical[k])
+        });
+        if let Some(k) = poor {
+            bad.push(DigitizeError::Frame {
+                frame: r.0.frame,
+                reason: format!(
+                    "{} wing: the best plate scores {:.2} against the sequence's median {:.2} \
+                     (below {POOR_FIT_FRACTION} of it: the wing is missing from a view)",
+                    Side::BOTH[k].name(),
+                    r.1[k][0].1,
+                    typical[k]
+                ),
+            });
+        }
+        poor.is_none()
+    });
+    bad.sort_by_key(|e| match e {
+        DigitizeError::Frame { frame, .. } => *frame,
+        _ => usize::MAX,
+    });
     // Mirror-image ambiguities resolved by continuity through runs of consecutive frames.
     let mut i = 0;
     while i < ok.len() {

@@ -832,6 +832,26 @@ mod tests {
         assert!(((s2 / s0).sqrt() - m.r2_hat).abs() < 1e-3);
     }
 
+    /// The model planforms' chords are concave (second differences of the table at most
+    /// rounding), so the wing plates are convex, as the rasterized plate score assumes
+    /// (`wing_fit::refine`).
+    #[test]
+    fn model_chords_are_concave() {
+        for m in [ModelInsect::drosophila(), ModelInsect::calliphora()] {
+            let t = m.chord_table();
+            let n = 1000;
+            let c: Vec<f64> = (0..=n).map(|i| t.chord_m(i as f64 / n as f64)).collect();
+            for i in 1..n {
+                let d2 = c[i + 1] - 2.0 * c[i] + c[i - 1];
+                assert!(
+                    d2 <= 1e-12 * m.mean_chord_m,
+                    "{}: convex at {i}: {d2}",
+                    m.name
+                );
+            }
+        }
+    }
+
     /// The rendered silhouette of a wing seen face-on in an orthographic view has the
     /// planform's area S = c R to within the edge pixels.
     #[test]

@@ -161,18 +161,6 @@ mod tests {
 /// hull voxels is biased towards the cameras' axes, mostly in pitch. The wing itself is a
 /// thin plate of known planform: among plates hinged at the hinge, the right one projects
 /// inside every silhouette and covers the silhouette pixels of the wing's voxels. This
-/// searches stroke, deviation and pitch (coarse pitch scan over the half turn, then
-/// coordinate descent on all three) for the best `coverage + inside` score, where
-/// `coverage` is the fraction of the wing's silhouette pixels hit by the projected plate
-/// and `inside` the fraction of plate samples that fall on silhouette in every view.
-/// A model-based step in the spirit of Fontaine et al. (2009, J Exp Biol 212:1307).
-/// Refinement of a wing's angles by silhouette consistency.
-///
-/// The visual hull of a thin wing seen by three orthogonal cameras is a thick slab at most
-/// stroke angles (its cross-section is the box that bounds the chord), so a plane fitted to
-/// hull voxels is biased towards the cameras' axes, mostly in pitch. The wing itself is a
-/// thin plate of known planform: among plates hinged at the hinge, the right one projects
-/// inside every silhouette and covers the silhouette pixels of the wing's voxels. This
 /// searches stroke, deviation and pitch (pitch scan over the half turn, then coordinate
 /// descent on all three) for the best `coverage + inside` score, where, averaged over the
 /// views, `coverage` is the fraction of the wing's silhouette pixels the projected plate
@@ -183,10 +171,12 @@ mod tests {
 /// plane maps to each image by a homography, so the outline's vertices project exactly and
 /// its edges stay straight, and the pixels the plate touches are, row by row, the span
 /// between the outline's leftmost and rightmost points in that row (conservative
-/// rasterization of a convex outline; the planform's chord, a beta function with exponents
-/// above 1, is concave, so the plate is convex). Counting target and silhouette pixels in a
-/// span costs two row prefix sums, so a score costs the plate's height in pixels per view,
-/// not its area.
+/// rasterization of a convex outline). The planform's chord is the beta profile
+/// r^(p-1) (1-r)^(q-1), concave when (p-1) + (q-1) <= 1, as for dipteran wings (0.47 +
+/// 0.53 at r1hat = 0.49, r2hat = 0.55), so the plate is convex; for other planforms a
+/// row's span fills the plate's concavities in that row. Counting target and silhouette
+/// pixels in a span costs two row prefix sums, so a score costs the plate's height in
+/// pixels per view, not its area.
 pub mod refine {
     use std::collections::HashMap;
 
@@ -242,12 +232,10 @@ pub mod refine {
     }
 
     impl Targets {
-        /// The pixels hit by the centres of `voxels` in each camera. `None` if there are no
-        /// voxels.
-        pub fn new(cams: &[Camera], voxels: &[Vector3<f64>]) -> Option<Self> {
-            if voxels.is_empty() {
-                return None;
-            }
+        /// The pixels hit by the centres of `voxels` in each camera (none if there are no
+        /// voxels: the plate's coverage is then 0 whatever its pose, and only its staying
+        /// inside the silhouettes is scored).
+        pub fn new(cams: &[Camera], voxels: &[Vector3<f64>]) -> Self {
             let views = cams
                 .iter()
                 .map(|cam| {
@@ -285,7 +273,7 @@ pub mod refine {
                     }
                 })
                 .collect();
-            Some(Self { views })
+            Self { views }
         }
     }
 

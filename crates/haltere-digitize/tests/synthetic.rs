@@ -8,13 +8,19 @@ use haltere_digitize::angles::Side;
 use haltere_digitize::pipeline::{
     AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, score,
 };
-use haltere_digitize::synth::{Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_masks};
+use haltere_digitize::silhouette::{Grey, SilhouetteParams, extract};
+use haltere_digitize::synth::{
+    Imaging, Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_frame, render_masks,
+};
 
 struct Case {
     model: ModelInsect,
     kin: Kinematics,
     frames: usize,
     occlusion: bool,
+    /// Grey images with Gaussian blur (sigma, px) and pixel noise (sigma, grey levels)
+    /// through background subtraction and threshold, instead of ideal masks.
+    imaging: Option<(f64, f64)>,
 }
 
 fn run(case: &Case) -> haltere_digitize::pipeline::Score {
@@ -47,19 +53,42 @@ fn run(case: &Case) -> haltere_digitize::pipeline::Score {
         fps,
         &params,
         35,
-        |i| {
-            Ok(render_masks(
+        |i| match case.imaging {
+            None => Ok(render_masks(
                 m,
                 &case.kin,
                 &cams,
                 occlusion,
                 2,
                 i as f64 / fps,
-            ))
+            )),
+            Some((blur_px, noise)) => {
+                let imaging = Imaging {
+                    blur_px,
+                    noise,
+                    occlusion,
+                    ..Imaging::default()
+                };
+                let f = render_frame(m, &case.kin, &cams, &imaging, i as f64 / fps, i);
+                let grey = |c: &haltere_digitize::camera::Camera, v: Vec<f32>| Grey {
+                    width: c.width_px,
+                    height: c.height_px,
+                    data: v,
+                };
+                cams.iter()
+                    .zip(f.images)
+                    .map(|(c, img)| {
+                        let bg = vec![(imaging.background / 255.0) as f32; img.len()];
+                        let fr = img.iter().map(|&g| f32::from(g) / 255.0).collect();
+                        extract(&grey(c, fr), &grey(c, bg), &SilhouetteParams::default())
+                    })
+                    .collect()
+            }
         },
         &|| {},
     );
-    for (t, r) in truth.iter().zip(&measured) {
+    for r in &measured {
+        let t = &truth[r.frame];
         let e = |a: f64, b: f64| (a - b).to_degrees();
         println!(
             "  frame {:2}: stroke {:6.2} dev {:6.2} pitch {:6.2} | err {:6.2} {:6.2} {:6.2}",
@@ -99,6 +128,7 @@ fn drosophila_without_occlusion_under_2_deg() {
         kin: Kinematics::drosophila_hover(),
         frames: 16,
         occlusion: false,
+        imaging: None,
     });
     assert_eq!(s.frames_missing, 0);
     assert!(s.mean_abs_error_deg < 2.0);
@@ -113,6 +143,7 @@ fn drosophila_with_occlusion_under_5_deg() {
         kin: Kinematics::drosophila_hover(),
         frames: 16,
         occlusion: true,
+        imaging: None,
     });
     assert!(
         s.frames_compared >= 12,
@@ -129,7 +160,26 @@ fn calliphora_without_occlusion_under_2_deg() {
         kin: Kinematics::calliphora_forward(),
         frames: 12,
         occlusion: false,
+        imaging: None,
     });
     assert_eq!(s.frames_missing, 0);
+    assert!(s.mean_abs_error_deg < 2.0);
+}
+
+/// Grey images blurred by 1 px and with pixel noise of 8 grey levels (on a 160-level
+/// contrast), segmented by background subtraction and threshold: a wing edge-on to a camera
+/// in mid-rotation is thinner than the blur and falls below the threshold there, and such a
+/// frame must be reported rather than filled with another pose. Below 2 deg over the
+/// frames kept, with at most the two mid-rotation frames (10-11 of 0-15) reported.
+#[test]
+fn drosophila_blurred_noisy_images_under_2_deg() {
+    let s = run(&Case {
+        model: ModelInsect::drosophila(),
+        kin: Kinematics::drosophila_hover(),
+        frames: 16,
+        occlusion: false,
+        imaging: Some((1.0, 8.0)),
+    });
+    assert!(s.frames_missing <= 2, "{} frames lost", s.frames_missing);
     assert!(s.mean_abs_error_deg < 2.0);
 }
