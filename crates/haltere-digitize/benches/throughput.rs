@@ -1,7 +1,7 @@
 //! Throughput of the measurement path, carving + segmentation + wing fits, in frames per
 //! second (criterion's element rate: one element is one frame of three 1280 x 800 views).
 //! A 64-frame sequence of the synthetic Drosophila at the camera's 7002 frames/s, digitized
-//! as `haltere digitize` does it (body estimated on every fourth frame and smoothed, wing
+//! as `haltere digitize` does it (body estimated on every second frame and smoothed, wing
 //! plates refined against the silhouettes, mirror pitches resolved by continuity), at the
 //! default voxel (two pixel footprints) and at one pixel footprint, on one- and
 //! two-thread rayon pools. Also single frames on their own (full body search on each).

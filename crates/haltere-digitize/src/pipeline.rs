@@ -503,9 +503,11 @@ pub const SEED_BLOCK_FRAMES: usize = 32;
 /// this). The body pose a frame is digitized with is a line fitted through the estimates
 /// of the frames around it where the wings are clear of the body (see `smoothed_poses`),
 /// and a body moves smoothly over a wingbeat (35 frames of the 7002 frames/s benchmark),
-/// so every fourth frame gives that line nine estimates to choose from at a quarter of the
-/// cost. A divisor of [`SEED_BLOCK_FRAMES`].
-pub const BODY_STRIDE: usize = 4;
+/// so every second frame gives that line enough estimates at half the cost. (Every fourth
+/// frame was too few: over two wingbeats of the benchmark the mean error rose from 0.77 to
+/// 1.00 deg, and to 1.59 deg in the last 16 frames, where the window is one-sided; every
+/// frame gives 0.74 deg.) A divisor of [`SEED_BLOCK_FRAMES`].
+pub const BODY_STRIDE: usize = 2;
 
 /// One frame's unconstrained body estimate: origin, long axis, template fill.
 type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
@@ -514,7 +516,8 @@ type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
 /// frames, the frames whose template is wholly filled (fill at least the window's best less
 /// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
 /// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
-/// wingbeat), evaluated at the frame.
+/// wingbeat), evaluated at the frame (or at the nearest of those frames, if it lies beyond
+/// them).
 fn smoothed_poses(
     first: &[Option<BodyEstimate>],
     half_window: usize,
@@ -537,13 +540,18 @@ fn smoothed_poses(
             let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
             let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
             let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
+            // the line is evaluated at the frame, or at the nearest estimate's time when the
+            // frame lies beyond them (near either end of the sequence): a slope fitted to
+            // a few estimates on one side is not extrapolated
+            let t_lo = good.iter().map(|w| w.0).fold(f64::MAX, f64::min);
+            let t_hi = good.iter().map(|w| w.0).fold(f64::MIN, f64::max);
             let origin = if stt > 0.0 {
                 let slope = good
                     .iter()
                     .map(|w| (w.1 - om) * (w.0 - tm))
                     .sum::<Vector3<f64>>()
                     / stt;
-                om - slope * tm
+                om + slope * (0.0f64.clamp(t_lo, t_hi) - tm)
             } else {
                 om
             };

@@ -24,6 +24,17 @@ struct Case {
 }
 
 fn run(case: &Case) -> haltere_digitize::pipeline::Score {
+    run_with_window(case, 0..case.frames).0
+}
+
+/// [`run`], also scoring the frames in `window` on their own.
+fn run_with_window(
+    case: &Case,
+    window: std::ops::Range<usize>,
+) -> (
+    haltere_digitize::pipeline::Score,
+    haltere_digitize::pipeline::Score,
+) {
     let m = &case.model;
     // about 100 px per wing length: the dissertation's 400 px crop holds the whole stroke
     let pixel_m = m.wing_length_m / 100.0;
@@ -117,7 +128,15 @@ fn run(case: &Case) -> haltere_digitize::pipeline::Score {
     for (t, r) in truth.iter().zip(&measured).take(0) {
         println!("{t:?}\n{r:?}");
     }
-    s
+    let in_window = |r: &&AngleRecord| window.contains(&r.frame);
+    let t: Vec<AngleRecord> = truth.iter().filter(in_window).copied().collect();
+    let w: Vec<AngleRecord> = measured.iter().filter(in_window).copied().collect();
+    let sw = score(&t, &w).expect("frames in the window");
+    println!(
+        "  frames {window:?}: mean abs wing-angle error {:.2} deg over {} frames",
+        sw.mean_abs_error_deg, sw.frames_compared
+    );
+    (s, sw)
 }
 
 /// Error-free silhouettes of hovering Drosophila: below 2 deg (dissertation: 7 deg).
@@ -182,4 +201,23 @@ fn drosophila_blurred_noisy_images_under_2_deg() {
     });
     assert!(s.frames_missing <= 2, "{} frames lost", s.frames_missing);
     assert!(s.mean_abs_error_deg < 2.0);
+}
+
+/// Two wingbeats (72 frames), longer than one 64-frame chunk of the digitizer: no frame is
+/// lost and the frames around the chunk boundary (56-71) are as accurate as the rest,
+/// below 2 deg (each chunk carries the 17-frame margins of the body smoothing window).
+#[test]
+fn sequence_across_a_chunk_boundary_under_2_deg() {
+    let case = Case {
+        model: ModelInsect::drosophila(),
+        kin: Kinematics::drosophila_hover(),
+        frames: 72,
+        occlusion: false,
+        imaging: None,
+    };
+    let (s, boundary) = run_with_window(&case, 56..72);
+    assert_eq!(s.frames_missing, 0);
+    assert!(s.mean_abs_error_deg < 2.0);
+    assert_eq!(boundary.frames_compared, 16);
+    assert!(boundary.mean_abs_error_deg < 2.0);
 }
