@@ -19,10 +19,11 @@ use crate::wing_fit::refine::{PlateProblem, Targets};
 
 /// Default voxel edge, in pixel footprints at the insect. The wing angles are fitted to the
 /// silhouettes themselves, pixel by pixel (see [`crate::wing_fit::refine`]); the voxels
-/// only find the body and start each wing's fit, and two pixels do that as well as one
-/// (mean wing-angle error on the synthetic benchmark of 0.7-0.9 deg at 2 px against
-/// 0.5-0.7 deg at 1 px) at an eighth of the voxels, which makes digitizing about four times
-/// faster (see the `throughput` benchmark).
+/// only find the body and start each wing's fit, and two pixels do that as well as one at
+/// an eighth of the voxels. Mean wing-angle error on the synthetic benchmark at 2 px (1 px):
+/// Drosophila over 64 frames 0.43 (0.45) deg, with the occlusion 1.34 (1.31) deg,
+/// Calliphora 0.74 (0.62) deg; digitizing is 4.7 times faster (see the `throughput`
+/// benchmark).
 pub const DEFAULT_VOXEL_PIXELS: f64 = 2.0;
 
 /// Everything the measurement needs besides images and cameras.
@@ -494,10 +495,13 @@ pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAn
 }
 
 /// Consecutive frames per block of the body pass: one full body search per block, local
-/// searches seeded from the previous estimate for the rest. Blocks run in parallel, so a
-/// block much longer than a chunk per thread would idle threads: a 64-frame chunk with
-/// its margins holds three or four blocks of 32.
-pub const SEED_BLOCK_FRAMES: usize = 32;
+/// searches seeded from the previous estimate for the rest (blocks run in parallel). A
+/// seeded search stays near its seed where the template's score is flat, so a chain of
+/// them drifts: with blocks of 32 frames (16 estimates) the body axis wandered up to 4.5
+/// deg from the truth against 0.3-4 deg for full searches, and the mean wing-angle error
+/// over 64 benchmark frames was 0.81 deg; with blocks of 8 it is 0.43 deg, for 12 % more
+/// time.
+pub const SEED_BLOCK_FRAMES: usize = 8;
 
 /// Frames between body estimates in the body pass (frames whose index is a multiple of
 /// this). The body pose a frame is digitized with is a line fitted through the estimates
