@@ -44,7 +44,29 @@ enum Command {
     Study(cmd::study::Args),
 }
 
+/// Whether a panic is `print!`'s on a closed standard output (the reader of a pipe, such
+/// as `head`, has stopped reading).
+fn is_closed_stdout(info: &std::panic::PanicHookInfo<'_>) -> bool {
+    let p = info.payload();
+    let msg = p
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| p.downcast_ref::<&str>().copied())
+        .unwrap_or("");
+    msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe")
+}
+
 fn main() -> std::process::ExitCode {
+    // A reader that stops early (`haltere ... | head`) closes the pipe; like other Unix
+    // tools, stop quietly then instead of reporting a panic (Rust ignores SIGPIPE, and
+    // the workspace forbids the unsafe call that would restore it).
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if is_closed_stdout(info) {
+            std::process::exit(0);
+        }
+        default_hook(info)
+    }));
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
         Command::Trim(args) => cmd::trim::run(&args),

@@ -204,3 +204,26 @@ fn study_json_names_every_not_reproduced_reason() {
         assert!(c["ours"].is_null());
     }
 }
+
+/// A reader that closes the pipe before the output is written (`haltere ... | head -0`)
+/// ends the command quietly and successfully, with no panic report: the pipe is closed
+/// before the process has started, so its first print meets it closed.
+#[test]
+fn closed_stdout_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_haltere"))
+        .args([
+            "analyze",
+            "--model",
+            "published:hover_longitudinal_haltere_on",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("the binary ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.status.success(), "{err}");
+}
