@@ -80,7 +80,7 @@ impl DigitizeParams {
 
 /// Fewest voxels a wing group (and a wing's outboard part) may have: the volume of 20
 /// voxels of R/100 (a patch of a wing one voxel thick, well under a hundredth of it), but
-/// at least 8 voxels, the fewest a plane fit through a coarse grid is still posed by.
+/// at least 8 (a 2 x 2 x 2 block), so that the plane fit has points off any one line.
 fn min_wing_voxels(wing_length_m: f64, voxel_m: f64) -> usize {
     let fine = wing_length_m / 100.0;
     (20.0 * (fine / voxel_m).powi(3)).round().max(8.0) as usize
@@ -129,7 +129,7 @@ pub fn digitize_frame(
     t_s: f64,
     prior: Option<(Vector3<f64>, Vector3<f64>)>,
 ) -> Result<AngleRecord, DigitizeError> {
-    let carved = carve_frame(cams, masks.to_vec(), p, frame)?;
+    let carved = carve_frame(cams, masks, p, frame)?;
     let chord = p.morphology.as_ref().map(ModelInsect::chord_table);
     let f = fit_frame(cams, &carved, chord.as_ref(), p, frame, t_s, prior)?;
     match unfitted_wing(&f) {
@@ -162,7 +162,7 @@ struct Carved {
 /// Carves one frame's hull around its triangulated silhouette centroid.
 fn carve_frame(
     cams: &[Camera],
-    masks: Vec<Mask>,
+    masks: &[Mask],
     p: &DigitizeParams,
     frame: usize,
 ) -> Result<Carved, DigitizeError> {
@@ -171,7 +171,7 @@ fn carve_frame(
         frame,
         reason: "no silhouette in two views".into(),
     })?;
-    let hull = carve_with_tables(cams, &masks, &sats, &centre, &p.carve)?;
+    let hull = carve_with_tables(cams, masks, &sats, &centre, &p.carve)?;
     Ok(Carved { sats, hull })
 }
 
@@ -605,7 +605,7 @@ where
         hulls.par_extend(
             (have..hi)
                 .into_par_iter()
-                .map(|i| masks(i).and_then(|m| carve_frame(cams, m, p, i))),
+                .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i))),
         );
         // Unconstrained body estimates of the new frames (every BODY_STRIDE-th), in
         // parallel blocks of consecutive frames aligned on multiples of SEED_BLOCK_FRAMES

@@ -507,8 +507,8 @@ pub type BodySeed = ((Vector3<f64>, Vector3<f64>), f64);
 pub const SEED_FILL_DROP: f64 = 0.02;
 
 /// [`segment`] with the body searched only near `seed`, the previous frame's pose (the
-/// seed axis and 16 directions within 0.1 rad of it, origins within one reach of the seed
-/// origin, then free coordinate descent); when the fit fills the template less well than
+/// seed axis and 16 directions within 0.1 rad of it at the seed origin, then free
+/// coordinate descent on direction and origin); when the fit fills the template less well than
 /// the seed frame by more than [`SEED_FILL_DROP`], the full search is run and the better
 /// of the two is kept.
 pub fn segment_seeded(

@@ -378,11 +378,6 @@ pub mod refine {
             let mut sc = self.scorer();
             starts.iter().map(|a| sc.descend(*a)).collect()
         }
-
-        /// The score of the plate at angles `a` (see the module docs), in [0, 2].
-        pub fn score(&self, a: &WingAngles) -> f64 {
-            self.scorer().score(a)
-        }
     }
 
     /// Plate score with its scratch buffers.
