@@ -81,6 +81,17 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// `haltere identify --data <data> --structure <structure>`, to which each test adds its
+/// options.
+fn identify(data: &Path, structure: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_haltere"));
+    c.args(["identify", "--data"])
+        .arg(data)
+        .arg("--structure")
+        .arg(structure);
+    c
+}
+
 /// The heave record and the example structure file, written into `dir`.
 fn record_and_structure(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let data = write_record(dir);
@@ -93,11 +104,8 @@ fn record_and_structure(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) 
 fn identifies_heave_and_writes_model_and_report() {
     let dir = tmp("ok");
     let (data, structure) = record_and_structure(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
-        .args(["identify", "--json", "--data"])
-        .arg(&data)
-        .arg("--structure")
-        .arg(&structure)
+    let out = identify(&data, &structure)
+        .arg("--json")
         .arg("-o")
         .arg(dir.join("model.json"))
         .arg("--report")
@@ -128,11 +136,7 @@ fn identifies_heave_and_writes_model_and_report() {
     assert!(svg.contains("<svg") && svg.contains("coherence"));
     assert!(dir.join("report/parameters.md").exists());
     // A second run refuses to overwrite without --force.
-    let again = Command::new(env!("CARGO_BIN_EXE_haltere"))
-        .args(["identify", "--data"])
-        .arg(&data)
-        .arg("--structure")
-        .arg(&structure)
+    let again = identify(&data, &structure)
         .arg("-o")
         .arg(dir.join("model.json"))
         .output()
@@ -169,13 +173,7 @@ fn bad_input_names_the_problem() {
     for (i, (text, needle)) in cases.iter().enumerate() {
         let structure = dir.join(format!("s{i}.toml"));
         std::fs::write(&structure, text).expect("write");
-        let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
-            .args(["identify", "--data"])
-            .arg(&data)
-            .arg("--structure")
-            .arg(&structure)
-            .output()
-            .expect("run haltere");
+        let out = identify(&data, &structure).output().expect("run haltere");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
             !out.status.success() && err.contains(needle),
@@ -199,11 +197,7 @@ fn verification_separates_right_and_wrong_models() {
             .expect("valid doublet");
     let run = |zw: f64, name: &str| {
         let record = write_csv(&dir.join(name), zw, &u);
-        let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
-            .args(["identify", "--data"])
-            .arg(&data)
-            .arg("--structure")
-            .arg(&structure)
+        let out = identify(&data, &structure)
             .arg("--verify")
             .arg(&record)
             .args(if name == "right.csv" {
