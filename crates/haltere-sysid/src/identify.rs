@@ -120,9 +120,10 @@ pub fn responses(record: &Record, settings: &Settings) -> Result<Frf, SysidError
 }
 
 /// Selected points of every transfer function the structure connects
-/// ([`Structure::connects`]), and the pairs skipped for lack of coherence.
+/// ([`Structure::connects`]), and those of its pairs skipped for lack of coherence (a pair
+/// the structure cannot produce is not fitted, so its coherence is no news).
 pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Vec<SysidError>) {
-    let (data, skipped) = fit::select(
+    let (data, mut skipped) = fit::select(
         frf,
         settings.min_hz,
         settings.max_hz,
@@ -135,6 +136,14 @@ pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Ve
         .into_iter()
         .filter(|d| s.connects(d.output, d.input))
         .collect();
+    skipped.retain(|e| match e {
+        SysidError::NoCoherentFrequency { output, input, .. } => {
+            let o = s.outputs.iter().position(|n| n == output);
+            let i = s.inputs.iter().position(|n| n == input);
+            o.zip(i).is_none_or(|(o, i)| s.connects(o, i))
+        }
+        _ => true,
+    });
     (data, skipped)
 }
 
@@ -150,4 +159,65 @@ pub fn identify(
     let frf = responses(record, settings)?;
     let (data, _) = points(&frf, s, settings);
     fit::fit(s, &data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::structure::StructureFile;
+    use num_complex::Complex64;
+
+    /// `d` drives `x` through `c`; `y` has no path from `d` (its `B` entry and its `A`
+    /// coupling are fixed zeros).
+    const CUT: &str = r#"
+[data]
+time = "t_s"
+inputs = ["d"]
+outputs = ["x", "y"]
+[band]
+min_hz = 0.5
+max_hz = 5.0
+[model]
+states = ["x", "y"]
+inputs = ["d"]
+A = [["a", 0.0], [0.0, "b"]]
+B = [["c"], [0.0]]
+start = { a = -1.0, b = -2.0, c = 1.0 }
+"#;
+
+    /// Responses of both outputs to `d` on 1-4 Hz, all with coherence `g2`.
+    fn responses_with(g2: f64) -> Frf {
+        let nf = 4;
+        Frf {
+            freq_hz: (1..=nf).map(|k| k as f64).collect(),
+            n_inputs: 1,
+            n_outputs: 2,
+            h: vec![Complex64::new(1.0, -1.0); 2 * nf],
+            coherence: vec![g2; 2 * nf],
+            multiple_coherence: vec![g2; 2 * nf],
+            random_error: vec![0.01; 2 * nf],
+            averages: vec![10.0; nf],
+        }
+    }
+
+    /// A pair the structure cannot produce is neither fitted (however coherent its
+    /// measured response) nor reported as skipped; a connected pair is still reported when
+    /// it lacks coherence.
+    #[test]
+    fn points_leave_out_pairs_the_structure_cannot_produce() {
+        let (_, s) = StructureFile::parse(CUT, std::path::Path::new(".")).expect("valid");
+        let settings = Settings::for_record(20.0, 0.5, 5.0);
+        let (data, skipped) = points(&responses_with(0.9), &s, &settings);
+        assert_eq!(
+            data.iter().map(|d| (d.output, d.input)).collect::<Vec<_>>(),
+            [(0, 0)]
+        );
+        assert!(skipped.is_empty(), "{skipped:?}");
+        let (data, skipped) = points(&responses_with(0.1), &s, &settings);
+        assert!(data.is_empty());
+        assert_eq!(skipped.len(), 1, "{skipped:?}");
+        assert!(
+            matches!(&skipped[0], SysidError::NoCoherentFrequency { output, .. } if output == "x")
+        );
+    }
 }
