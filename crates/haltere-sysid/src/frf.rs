@@ -280,8 +280,8 @@ pub fn composite(frfs: &[Frf], window_s: &[f64]) -> Result<Frf, SysidError> {
             } else {
                 frfs[reference].multiple_coherence[o * nf + k]
             };
-            out.averages[k] = frfs[reference].averages[k];
         }
+        out.averages[k] = frfs[reference].averages[k];
     }
     Ok(out)
 }
