@@ -51,11 +51,18 @@ struct FitArgs {
     vehicle: String,
     /// Wing whose fits go into the `--toml` block (a vehicle's nominal kinematics are
     /// symmetric): right or left.
-    #[arg(long, default_value = "right")]
-    wing: String,
+    #[arg(long, value_enum, default_value_t = Wing::Right)]
+    wing: Wing,
     /// Overwrite the `--toml` file if it exists.
     #[arg(long)]
     force: bool,
+}
+
+/// A wing, in the order of the digitizer's angle columns.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum Wing {
+    Right,
+    Left,
 }
 
 #[derive(Serialize)]
@@ -159,15 +166,11 @@ pub fn run(args: &Args) -> Result<()> {
     }
     // after the fits are shown, so that an out-of-range fit is seen along with the error
     if let Some(path) = &a.toml {
-        let k = match a.wing.as_str() {
-            "right" => 0,
-            "left" => 1,
-            other => bail!("--wing {other:?}: expected right or left"),
-        };
+        let k = a.wing as usize;
         let base = Vehicle::load(&a.vehicle)?;
         let [stroke, _, pitch] = [0, 1, 2].map(|i| &block.wings[k].fits[i].fit);
         let text = vehicle_block(&base.spec, block.freq_hz, stroke, pitch)
-            .with_context(|| format!("{} wing fits as kinematics of {}", a.wing, base.source))?;
+            .with_context(|| format!("{:?} wing fits as kinematics of {}", a.wing, base.source))?;
         crate::output::write_new_file(path, &text, a.force)?;
         eprintln!("wrote {}", path.display());
     }
