@@ -420,6 +420,14 @@ fn offer(
 /// Candidate angles of one wing with their silhouette scores, best first.
 pub type Candidates = Vec<(WingAngles, f64)>;
 
+/// The median over frames of each frame's best candidate score (0 without candidates): a
+/// typical frame's evidence, against which weak frames are judged.
+fn median_best<'a>(frames: impl Iterator<Item = &'a Candidates>) -> f64 {
+    let mut bests: Vec<f64> = frames.filter_map(|c| c.first()).map(|x| x.1).collect();
+    bests.sort_by(f64::total_cmp);
+    bests.get(bests.len() / 2).copied().unwrap_or(0.0)
+}
+
 /// Picks one candidate per frame so that the angle history is as continuous as possible
 /// (least total absolute change in rad, pitch modulo 180 deg) plus 10 rad per unit of
 /// score given up against the frame's best, among candidates scoring within a tolerance
@@ -431,13 +439,7 @@ pub type Candidates = Vec<(WingAngles, f64)>;
 /// has its evidence weakened by about as much, so candidates within that distance are not
 /// told apart by it and continuity decides among them.
 pub fn resolve_by_continuity(cands: &[Candidates], tolerance: f64) -> Vec<WingAngles> {
-    let mut bests: Vec<f64> = cands
-        .iter()
-        .filter_map(|c| c.first())
-        .map(|x| x.1)
-        .collect();
-    bests.sort_by(f64::total_cmp);
-    let typical = bests.get(bests.len() / 2).copied().unwrap_or(0.0);
+    let typical = median_best(cands.iter());
     let adm: Vec<Vec<(WingAngles, f64)>> = cands
         .iter()
         .map(|c| {
@@ -706,15 +708,7 @@ where
     }
     // Frames where a wing's best plate explains the silhouettes far worse than in the
     // sequence's typical frame are reported, not kept.
-    let typical: [f64; 2] = std::array::from_fn(|k| {
-        let mut b: Vec<f64> = ok
-            .iter()
-            .filter_map(|r| r.1[k].first())
-            .map(|c| c.1)
-            .collect();
-        b.sort_by(f64::total_cmp);
-        b.get(b.len() / 2).copied().unwrap_or(0.0)
-    });
+    let typical: [f64; 2] = std::array::from_fn(|k| median_best(ok.iter().map(|r| &r.1[k])));
     ok.retain(|r| {
         let poor = (0..2).find(|&k| {
             r.1[k]
