@@ -12,9 +12,9 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::DigitizeError;
 use crate::camera::Camera;
 use crate::silhouette::{Integral, Mask};
+use crate::{DigitizeError, floor_i64};
 
 /// Carving settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -131,13 +131,6 @@ enum Seen {
     Empty,
     Full,
     Partial,
-}
-
-/// Floor of `x` as an integer without a libm call; saturates far outside the i64 range
-/// (only ever clipped to the image afterwards).
-fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    t - i64::from((t as f64) > x)
 }
 
 fn test_cube(v: &View, idx: [i32; 3], n: i32) -> Seen {

@@ -22,3 +22,13 @@ pub mod tsa;
 pub mod wing_fit;
 
 pub use error::DigitizeError;
+
+/// Floor of `x` as an integer without a libm call (the x86-64 baseline has no rounding
+/// instruction, so `f64::floor` is a function call, and carving, the body template and the
+/// plate score take one per projected point): truncation, one less for negative
+/// non-integers. Saturates far outside the i64 range and gives 0 for NaN; callers clip the
+/// result to their grid or image.
+pub(crate) fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
+}

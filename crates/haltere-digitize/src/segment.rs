@@ -14,9 +14,9 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::DigitizeError;
 use crate::carve::Hull;
 use crate::synth::Ellipsoid;
+use crate::{DigitizeError, floor_i64};
 
 /// Segmentation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -271,20 +271,13 @@ fn template_fill(
     let mut hit = 0usize;
     for q in tpl {
         let v = a * q + t;
-        let (x, y, z) = (floor_i32(v.x), floor_i32(v.y), floor_i32(v.z));
+        let (x, y, z) = (floor_i64(v.x), floor_i64(v.y), floor_i64(v.z));
         // one unsigned comparison per axis rejects both sides of the grid
-        if (x as u32 as usize) < n0 && (y as u32 as usize) < n1 && (z as u32 as usize) < n2 {
+        if (x as u64 as usize) < n0 && (y as u64 as usize) < n1 && (z as u64 as usize) < n2 {
             hit += usize::from(grid.bits[(x as usize * n1 + y as usize) * n2 + z as usize]);
         }
     }
     hit as f64 / tpl.len().max(1) as f64
-}
-
-/// Floor of a finite `x` well inside the i32 range, without a libm call (truncation, one
-/// less for negative non-integers).
-fn floor_i32(x: f64) -> i32 {
-    let t = x as i32;
-    t - i32::from((t as f64) > x)
 }
 
 /// Body pose as the placement of the body template (the model's head, thorax and abdomen)

@@ -184,6 +184,7 @@ pub mod refine {
 
     use crate::angles::{Side, WingAngles, wing_axes, wrap_half_turn};
     use crate::camera::Camera;
+    use crate::floor_i64;
     use crate::silhouette::Integral;
     use crate::synth::ChordTable;
 
@@ -390,12 +391,6 @@ pub mod refine {
         img: Vec<(f64, f64)>,
         /// Per image row of the projected plate: leftmost and rightmost column.
         spans: Vec<(f64, f64)>,
-    }
-
-    /// Floor of `x` as an integer without a libm call (saturating far outside i64).
-    fn floor_i64(x: f64) -> i64 {
-        let t = x as i64;
-        t - i64::from((t as f64) > x)
     }
 
     impl Scorer<'_> {
