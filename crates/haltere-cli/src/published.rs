@@ -1,64 +1,77 @@
-//! Where the published numbers live, and loading a model from a file or from them.
+//! The published numbers of the dissertation, and loading a model from a file or from them.
 //!
-//! `--model published:<section>[.<prefix>]` reads a model from `published.toml`: the file
-//! named by `HALTERE_PUBLISHED`, else `shared/reference/published.toml` next to an ancestor
-//! of the current directory or of this crate's source (the repository sits beside
-//! `shared/`, so this is `../shared/reference/published.toml` from its root).
+//! The repository's `reference/published.toml` is embedded in the binary, so a fresh clone
+//! (or an installed binary) needs nothing beside it. `--published FILE`, or the
+//! `HALTERE_PUBLISHED` variable, names another copy to use instead; the report names the copy
+//! it used ("embedded", or the path).
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use haltere_lti::StateSpace;
 
-/// The environment variable that names the published-numbers file.
+/// The environment variable that names another published-numbers file.
 pub const ENV_VAR: &str = "HALTERE_PUBLISHED";
 
-/// The file's place relative to an ancestor directory.
-const RELATIVE: &str = "shared/reference/published.toml";
+/// The repository's published numbers, embedded.
+pub const EMBEDDED: &str = include_str!("../../../reference/published.toml");
 
-/// The first `shared/reference/published.toml` found beside `start` or one of its ancestors.
-pub fn find_from(start: &Path) -> Option<PathBuf> {
-    start
-        .ancestors()
-        .map(|d| d.join(RELATIVE))
-        .find(|p| p.is_file())
+/// Where the published numbers come from: `--published FILE`, else `$HALTERE_PUBLISHED`,
+/// else the embedded copy.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct Source {
+    /// Published-numbers TOML to compare against instead of the embedded copy
+    /// (default: the environment variable HALTERE_PUBLISHED, else the embedded copy).
+    #[arg(long = "published", value_name = "FILE", env = ENV_VAR)]
+    pub file: Option<PathBuf>,
 }
 
-/// The published-numbers file: `$HALTERE_PUBLISHED`, else found from the current directory,
-/// else from this crate's source directory.
-///
-/// # Errors
-/// When `HALTERE_PUBLISHED` names a missing file, or no file is found.
-pub fn published_path() -> Result<PathBuf> {
-    if let Some(p) = std::env::var_os(ENV_VAR) {
-        let p = PathBuf::from(p);
-        if !p.is_file() {
-            bail!("{ENV_VAR}={} is not a file", p.display());
+/// The published numbers, parsed, with the name of the copy they came from.
+#[derive(Debug, Clone)]
+pub struct Published {
+    /// "embedded", or the file's path.
+    pub source: String,
+    /// The parsed document.
+    pub doc: toml::Table,
+}
+
+impl Source {
+    /// Reads and parses the chosen copy.
+    ///
+    /// # Errors
+    /// A named file that is missing, unreadable or malformed.
+    pub fn load(&self) -> Result<Published> {
+        match &self.file {
+            None => Ok(Published {
+                source: "embedded".into(),
+                doc: toml::from_str(EMBEDDED).context("parsing the embedded published.toml")?,
+            }),
+            Some(p) => read(p),
         }
-        return Ok(p);
     }
-    let cwd = std::env::current_dir().ok();
-    cwd.as_deref()
-        .and_then(find_from)
-        .or_else(|| find_from(Path::new(env!("CARGO_MANIFEST_DIR"))))
-        .with_context(|| {
-            format!("no {RELATIVE} beside the current directory or its ancestors; set {ENV_VAR}")
-        })
 }
 
-/// Loads `published:<section>[.<prefix>]` or a model file.
+/// Reads a published-numbers file.
+fn read(path: &Path) -> Result<Published> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading published numbers {}", path.display()))?;
+    let doc = toml::from_str(&text)
+        .with_context(|| format!("parsing published numbers {}", path.display()))?;
+    Ok(Published {
+        source: path.display().to_string(),
+        doc,
+    })
+}
+
+/// Loads `published:<section>[.<prefix>]` (from `source`) or a model file.
 ///
 /// # Errors
 /// Unreadable or malformed files, unknown sections, shape and name errors.
-pub fn load_model(spec: &str) -> Result<StateSpace> {
+pub fn load_model(spec: &str, source: &Source) -> Result<StateSpace> {
     if let Some(name) = spec.strip_prefix("published:") {
-        let path = published_path()?;
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("reading {}", path.display()))?;
-        let doc: toml::Table =
-            toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        let ss = haltere_lti::table::state_space_from_toml(&doc, name)
-            .with_context(|| format!("{}", path.display()))?;
+        let published = source.load()?;
+        let ss = haltere_lti::table::state_space_from_toml(&published.doc, name)
+            .with_context(|| format!("published numbers ({})", published.source))?;
         return Ok(ss);
     }
     Ok(StateSpace::read(Path::new(spec))?)
@@ -69,14 +82,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn finds_the_file_from_a_nested_directory() {
-        let root = std::env::temp_dir().join(format!("haltere-published-{}", std::process::id()));
-        let nested = root.join("repo/crates/x");
-        std::fs::create_dir_all(&nested).expect("temp dir");
-        std::fs::create_dir_all(root.join("shared/reference")).expect("temp dir");
-        let file = root.join(RELATIVE);
-        std::fs::write(&file, "").expect("temp file");
-        assert_eq!(find_from(&nested), Some(file));
-        std::fs::remove_dir_all(&root).expect("cleanup");
+    fn the_embedded_copy_parses_and_names_itself() {
+        let p = Source::default().load().expect("embedded copy parses");
+        assert_eq!(p.source, "embedded");
+        assert!(p.doc.contains_key("hover_longitudinal_haltere_on"));
+    }
+
+    #[test]
+    fn a_named_file_overrides_the_embedded_copy() {
+        let dir = std::env::temp_dir().join(format!("haltere-published-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let file = dir.join("p.toml");
+        std::fs::write(&file, "[only]\nx = 1.0\n").expect("temp file");
+        let p = Source {
+            file: Some(file.clone()),
+        }
+        .load()
+        .expect("file parses");
+        assert_eq!(p.source, file.display().to_string());
+        assert!(p.doc.contains_key("only"));
+        let missing = Source {
+            file: Some(dir.join("missing.toml")),
+        }
+        .load()
+        .expect_err("a missing file is an error");
+        assert!(format!("{missing:#}").contains("missing.toml"));
+        std::fs::remove_dir_all(&dir).expect("cleanup");
     }
 }

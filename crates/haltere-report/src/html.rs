@@ -91,7 +91,7 @@ pub fn render(results: &Results) -> String {
     let _ = writeln!(
         h,
         "<h1>Reproduction of Faruque (2011), <i>Control-Oriented Reduced Order Modeling of Dipteran Flapping Flight</i></h1>\
-         <p>haltere {} against <code>{}</code>. Every number is also in <code>results.json</code> (schema {} v{}).</p>",
+         <p>haltere {}, against the published numbers <code>{}</code>. Every number is also in <code>results.json</code> (schema {} v{}).</p>",
         escape(&results.haltere_version),
         escape(&results.published_file),
         crate::results::SCHEMA,

@@ -16,6 +16,9 @@ pub struct Args {
     /// Model file (JSON), or `published:<section>[.<prefix>]` for a published model.
     #[arg(long)]
     pub model: String,
+    /// Which published numbers `published:` reads.
+    #[command(flatten)]
+    pub published: crate::published::Source,
     /// Reverse the sign of these inputs (comma separated) before analysis, so that a loop
     /// through a negative control derivative is a negative-feedback loop.
     #[arg(long, value_delimiter = ',')]
@@ -217,7 +220,7 @@ pub fn emit(text: &str, out: &OutputArgs) -> Result<()> {
 /// # Errors
 /// Model loading and analysis errors, output errors.
 pub fn run(args: &Args) -> Result<()> {
-    let mut model = crate::published::load_model(&args.model)?;
+    let mut model = crate::published::load_model(&args.model, &args.published)?;
     for u in &args.reverse_sign {
         let unit = model.unit(u).to_string();
         model.scale_input(u, -1.0, &unit)?;

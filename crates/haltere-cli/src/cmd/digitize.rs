@@ -52,10 +52,10 @@ struct RunArgs {
     vehicle: String,
     /// Voxel edge in m (default: two pixel footprints at the insect, the smallest over the
     /// cameras).
-    #[arg(long)]
+    #[arg(long, value_parser = super::positive)]
     voxel_m: Option<f64>,
     /// Camera frame rate, Hz.
-    #[arg(long, default_value_t = 7002.0)]
+    #[arg(long, default_value_t = 7002.0, value_parser = super::positive)]
     frame_rate_hz: f64,
     /// Region of interest applied to every view: col,row,width,height (pixels).
     #[arg(long, value_delimiter = ',', num_args = 4)]
@@ -82,13 +82,13 @@ struct SynthArgs {
     #[arg(long, default_value_t = 24)]
     frames: usize,
     /// Frame rate, Hz.
-    #[arg(long, default_value_t = 7002.0)]
+    #[arg(long, default_value_t = 7002.0, value_parser = super::positive)]
     frame_rate_hz: f64,
     /// Pixel noise sigma, grey levels.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::non_negative)]
     noise: f64,
     /// Gaussian blur sigma, pixels.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::non_negative)]
     blur_px: f64,
     /// Add the occlusion case (a dark disc over the left wing in the top view).
     #[arg(long)]

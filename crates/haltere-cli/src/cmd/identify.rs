@@ -135,9 +135,16 @@ fn run_chain(args: &Args) -> Result<Outcome> {
     names.extend(structure.inputs.iter().map(String::as_str));
     names.extend(structure.outputs.iter().map(String::as_str));
     let m = structure.inputs.len();
+    if m == 0 || structure.outputs.is_empty() {
+        bail!(
+            "{}: the structure needs at least one input and one output (it has {m} inputs, {} outputs)",
+            args.structure.display(),
+            structure.outputs.len()
+        );
+    }
     let record = read_record(&args.data, &names, m, file.data.decimate)?;
     let fs = record.fs_hz;
-    let record_s = record.inputs[0].len() as f64 / fs;
+    let record_s = record.inputs.first().map_or(0, Vec::len) as f64 / fs;
     let mut settings = Settings::for_record(record_s, file.band.min_hz, file.band.max_hz);
     if let Some(w) = &file.windows {
         if let Some(s) = &w.seconds {

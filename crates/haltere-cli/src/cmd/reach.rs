@@ -24,6 +24,9 @@ pub struct Args {
     /// Model file (JSON), or `published:<section>[.<prefix>]` for a published model.
     #[arg(long)]
     pub model: String,
+    /// Which published numbers `published:` reads.
+    #[command(flatten)]
+    pub published: crate::published::Source,
     /// Inputs to use, comma separated (e.g. `beta,phi_off`).
     #[arg(long, value_delimiter = ',', required = true)]
     pub inputs: Vec<String>,
@@ -75,7 +78,7 @@ fn measures(c: &Combination) -> Option<(f64, f64)> {
 /// # Errors
 /// Model loading, names, units, and a non-Hurwitz A for a single combination.
 pub fn run(args: &Args) -> Result<()> {
-    let mut ss = crate::published::load_model(&args.model)?;
+    let mut ss = crate::published::load_model(&args.model, &args.published)?;
     let inputs: Vec<&str> = args.inputs.iter().map(String::as_str).collect();
     let states: Vec<&str> = if args.states.is_empty() {
         ss.states.iter().map(String::as_str).collect()

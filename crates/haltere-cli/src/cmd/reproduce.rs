@@ -10,7 +10,7 @@ use haltere_report::{Results, Status};
 use rayon::prelude::*;
 
 use crate::output::{out, outln, write_new_file};
-use crate::studies::{EMBEDDED, StudyFile, published};
+use crate::studies::{EMBEDDED, StudyFile};
 
 /// Arguments of `haltere reproduce`.
 #[derive(clap::Args, Debug)]
@@ -24,6 +24,9 @@ pub struct Args {
     /// Run only these studies (embedded names or files); all by default.
     #[arg(long = "only")]
     only: Vec<String>,
+    /// Which published numbers to compare against.
+    #[command(flatten)]
+    published: crate::published::Source,
 }
 
 /// Writes index.html, results.json and every figure into `dir`.
@@ -123,13 +126,17 @@ pub fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|n| StudyFile::load(n))
         .collect::<Result<_>>()?;
-    let (path, doc) = published()?;
-    eprintln!("running {} studies against {path}", studies.len());
+    let published = args.published.load()?;
+    let (path, doc) = (&published.source, &published.doc);
+    eprintln!(
+        "running {} studies against the published numbers ({path})",
+        studies.len()
+    );
     let results: Vec<_> = studies
         .par_iter()
         .map(|s| {
             let t = Instant::now();
-            let r = s.run(&doc);
+            let r = s.run(doc);
             let status = match &r.error {
                 None => "ok".to_string(),
                 Some(e) => format!("FAILED: {e}"),
@@ -142,7 +149,7 @@ pub fn run(args: &Args) -> Result<()> {
             r
         })
         .collect();
-    let results = Results::new(env!("CARGO_PKG_VERSION"), &path, results);
+    let results = Results::new(env!("CARGO_PKG_VERSION"), path, results);
     write_report(&args.output, &results, args.force)?;
     print!("{}", comparison_table(&results));
     println!();

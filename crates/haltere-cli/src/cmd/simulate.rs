@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     hold: Switch,
     /// Simulated time, s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::positive)]
     duration: f64,
     /// RK4 steps per wingstroke.
     #[arg(long, default_value_t = DEFAULT_STEPS_PER_WINGBEAT)]

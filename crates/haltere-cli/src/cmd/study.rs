@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::studies::{StudyFile, published};
+use crate::studies::StudyFile;
 
 /// Arguments of `haltere study`.
 #[derive(clap::Args, Debug)]
@@ -21,14 +21,18 @@ pub struct Args {
     /// Print results.json instead of the table.
     #[arg(long)]
     json: bool,
+    /// Which published numbers to compare against.
+    #[command(flatten)]
+    published: crate::published::Source,
 }
 
 /// Runs `haltere study`.
 pub fn run(args: &Args) -> Result<()> {
     let study = StudyFile::load(&args.name)?;
-    let (path, doc) = published()?;
-    let result = study.run(&doc);
-    let results = haltere_report::Results::new(env!("CARGO_PKG_VERSION"), &path, vec![result]);
+    let published = args.published.load()?;
+    let result = study.run(&published.doc);
+    let results =
+        haltere_report::Results::new(env!("CARGO_PKG_VERSION"), &published.source, vec![result]);
     if let Some(dir) = &args.output {
         super::reproduce::write_report(dir, &results, args.force)?;
     }

@@ -12,7 +12,9 @@ use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
 use super::Params;
-use super::common::{eig, entry, model, num, nums, pole_map, pole_series, poles, settings};
+use super::common::{
+    eig, entry, model, num, nums, per_speed, pole_map, pole_series, poles, settings,
+};
 
 /// Table 8.1's entries as `(name, row, column)`.
 const TABLE_8_1: [(&str, &str, &str); 15] = [
@@ -137,7 +139,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         let lat =
             super::common::dissertation_convention(linearize(&avg, &ts, StateSet::Lateral)?.0)?;
         for (c, (key, row, col)) in cols.iter().enumerate() {
-            let theirs = nums(doc, lsec, key)?[i];
+            let theirs = per_speed(doc, lsec, key, speeds.len(), i)?;
             let ours = entry(&lat, row, col)?;
             ours_by[c].push((s, ours));
             theirs_by[c].push((s, theirs));

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use super::Params;
 use super::ch3id::dissertation_sign;
 use super::ch4id::report_model;
-use super::common::{num, nums, pole_map, pole_series, poles};
+use super::common::{num, nums, per_speed, pole_map, pole_series, poles};
 use super::ident::{
     Flight, SETTLE_S, fly_sweeps, identify, pole_cloud, series_inputs, settings, structure,
 };
@@ -369,7 +369,7 @@ fn lateral_over_speed(
     for (i, s, notes, out) in results {
         r.notes.extend(notes);
         for (key, name) in cols {
-            let theirs = nums(doc, lsec, key)?[i];
+            let theirs = per_speed(doc, lsec, key, speeds.len(), i)?;
             let ckey = format!("identified/lateral/{key}/{s}_m_s");
             match &out {
                 Ok((id, lat)) => {

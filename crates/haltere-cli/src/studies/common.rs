@@ -1,6 +1,6 @@
 //! Reading published numbers and building the pieces every study uses.
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use haltere_flight::average::AverageSettings;
 use haltere_lti::StateSpace;
 use haltere_report::plot::{Mark, Plot, Series};
@@ -53,6 +53,21 @@ pub fn nums(doc: &toml::Table, sec: &str, key: &str) -> Result<Vec<f64>> {
         .iter()
         .map(|v| as_f64(v).with_context(|| format!("[{sec}] {key}: {v} is not a number")))
         .collect()
+}
+
+/// The `i`-th of a per-speed array `[sec] key`, which must hold one number per entry of
+/// `[sec] speeds` (`n_speeds`).
+pub fn per_speed(doc: &toml::Table, sec: &str, key: &str, n_speeds: usize, i: usize) -> Result<f64> {
+    let v = nums(doc, sec, key)?;
+    if v.len() != n_speeds {
+        bail!(
+            "[{sec}] {key} has {} values; it needs one per entry of [{sec}] speeds ({n_speeds})",
+            v.len()
+        );
+    }
+    v.get(i)
+        .copied()
+        .with_context(|| format!("[{sec}] {key}: no value for speed index {i}"))
 }
 
 /// An array of strings.

@@ -157,18 +157,11 @@ impl StudyFile {
         )
     }
 
-    /// Runs the study against the published numbers; an error becomes a failed result.
+    /// Runs the study against the published numbers; an error, or a panic inside the
+    /// study, becomes a failed result of this study alone.
     pub fn run(&self, published: &toml::Table) -> StudyResult {
         let mut r = StudyResult::new(&self.name, &self.title, self.chapter);
-        let p = &self.parameters;
-        let out = match self.kind {
-            Kind::HoverLongitudinal => ch3::run(p, published, &mut r),
-            Kind::HoverLateral => ch4::run(p, published, &mut r),
-            Kind::QsVsCfd => ch5::run(p, published, &mut r),
-            Kind::Feedback => ch6::run(p, published, &mut r),
-            Kind::Reachability => ch7::run(p, published, &mut r),
-            Kind::Forward => ch8::run(p, published, &mut r),
-        };
+        let out = guarded(|| self.run_kind(published, &mut r));
         match out {
             Ok(()) => r,
             Err(e) => {
@@ -179,18 +172,31 @@ impl StudyFile {
             }
         }
     }
+
+    fn run_kind(&self, published: &toml::Table, r: &mut StudyResult) -> Result<()> {
+        let p = &self.parameters;
+        match self.kind {
+            Kind::HoverLongitudinal => ch3::run(p, published, r),
+            Kind::HoverLateral => ch4::run(p, published, r),
+            Kind::QsVsCfd => ch5::run(p, published, r),
+            Kind::Feedback => ch6::run(p, published, r),
+            Kind::Reachability => ch7::run(p, published, r),
+            Kind::Forward => ch8::run(p, published, r),
+        }
+    }
 }
 
-/// The published numbers, parsed.
-///
-/// # Errors
-/// Missing or malformed file.
-pub fn published() -> Result<(String, toml::Table)> {
-    let path = crate::published::published_path()?;
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let doc = toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    Ok((path.display().to_string(), doc))
+/// Runs `f`, turning a panic inside it into an error, so that one study's internal error
+/// is reported as that study's failure instead of ending the whole reproduction.
+fn guarded(f: impl FnOnce() -> Result<()>) -> Result<()> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("no message");
+        Err(anyhow::anyhow!("internal error (panic): {msg}"))
+    })
 }
 
 #[cfg(test)]

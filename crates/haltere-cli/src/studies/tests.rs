@@ -18,9 +18,10 @@ fn short(name: &str) -> StudyFile {
 }
 
 fn doc() -> toml::Table {
-    published()
-        .expect("published.toml is found from the crate")
-        .1
+    crate::published::Source::default()
+        .load()
+        .expect("the embedded published.toml parses")
+        .doc
 }
 
 fn run(name: &str) -> haltere_report::StudyResult {
@@ -381,6 +382,30 @@ fn a_failing_study_fails_alone_and_says_why() {
     let e = results.studies[0].error.as_deref().expect("error kept");
     assert!(e.contains("no-such-vehicle"), "{e}");
     assert!(haltere_report::terminal_summary(&results).contains("FAILED"));
+}
+
+#[test]
+fn a_panic_inside_a_study_becomes_its_error() {
+    let e = guarded(|| panic!("index 3 out of range")).expect_err("a panic is an error");
+    assert!(format!("{e}").contains("index 3 out of range"), "{e}");
+    assert!(guarded(|| Ok(())).is_ok());
+}
+
+#[test]
+fn a_short_per_speed_table_is_an_error_naming_the_key() {
+    let mut d = doc();
+    let sec = d
+        .get_mut("forward_lateral")
+        .and_then(|v| v.as_table_mut())
+        .expect("[forward_lateral]");
+    let speeds = sec["speeds"].as_array().expect("speeds").len();
+    assert!(speeds >= 2, "the table holds several speeds");
+    sec.insert("yaw_damping_Nr".into(), toml::Value::Array(vec![(-1.0).into()]));
+    let mut s = short("ch8-forward");
+    s.parameters.speeds_m_s = vec![0.0];
+    let r = s.run(&d);
+    let e = r.error.as_deref().expect("the study fails");
+    assert!(e.contains("yaw_damping_Nr") && e.contains("speeds"), "{e}");
 }
 
 #[test]

@@ -1,26 +1,14 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use faer::Mat;
 use haltere_lti::StateSpace;
 use haltere_lti::table::state_space_from_toml;
 
-/// The published numbers, `shared/reference/published.toml` beside an ancestor of this
-/// crate (the `HALTERE_PUBLISHED` variable overrides).
+/// The published numbers: the repository's `reference/published.toml`.
 pub fn published() -> toml::Table {
-    let path = std::env::var_os("HALTERE_PUBLISHED")
-        .map(PathBuf::from)
-        .or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .ancestors()
-                .map(|d| d.join("shared/reference/published.toml"))
-                .find(|p| p.is_file())
-        })
-        .expect("published.toml: set HALTERE_PUBLISHED or keep shared/ beside the repository");
-    let text = std::fs::read_to_string(&path).expect("published.toml is readable");
-    toml::from_str(&text).expect("published.toml is valid TOML")
+    let text = include_str!("../../../../reference/published.toml");
+    toml::from_str(text).expect("published.toml is valid TOML")
 }
 
 /// A published model by name (`section` or `section.prefix`).

@@ -13,15 +13,9 @@ use haltere_sysid::structure::{RawEntry, Structure};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// `[section]` of the published reference numbers, read relative to this crate.
+/// `[section]` of the published reference numbers (the repository's `reference/published.toml`).
 pub fn published(section: &str) -> toml::Table {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/reference/published.toml"
-    );
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
-        panic!("published reference numbers missing at {path} ({e}); these tests need them")
-    });
+    let text = include_str!("../../../../reference/published.toml");
     let all: toml::Table = text.parse().expect("published.toml is valid TOML");
     all.get(section)
         .and_then(|v| v.as_table())
