@@ -3,8 +3,6 @@
 
 mod cmd;
 mod output;
-mod published;
-mod studies;
 
 use clap::{Parser, Subcommand};
 
@@ -42,6 +40,26 @@ enum Command {
     Reproduce(cmd::reproduce::Args),
     /// One study of the dissertation, by name or file.
     Study(cmd::study::Args),
+}
+
+/// Where the published numbers come from: `--published FILE`, else `$HALTERE_PUBLISHED`,
+/// else the copy embedded in the library.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct PublishedArgs {
+    /// Published-numbers TOML to compare against instead of the embedded copy
+    /// (default: the environment variable HALTERE_PUBLISHED, else the embedded copy).
+    #[arg(long = "published", value_name = "FILE", env = haltere::published::ENV_VAR)]
+    pub file: Option<std::path::PathBuf>,
+}
+
+impl PublishedArgs {
+    /// Reads the chosen copy.
+    ///
+    /// # Errors
+    /// A named file that is missing, unreadable or malformed.
+    pub fn load(&self) -> anyhow::Result<haltere::published::Published> {
+        haltere::published::Published::load(self.file.as_deref())
+    }
 }
 
 /// Whether a panic is `print!`'s on a closed standard output (the reader of a pipe, such

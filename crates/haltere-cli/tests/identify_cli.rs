@@ -4,9 +4,9 @@
 use std::path::Path;
 use std::process::Command;
 
-use haltere_lti::StateSpace;
-use haltere_sysid::signal::{Sweep, SweepLaw};
-use haltere_sysid::sim::{Hold, simulate};
+use haltere::lti::StateSpace;
+use haltere::sysid::signal::{Sweep, SweepLaw};
+use haltere::sysid::sim::{Hold, simulate};
 
 const ZW: f64 = -4.862;
 const ZPHI: f64 = -17.1941;
@@ -192,9 +192,15 @@ fn verification_separates_right_and_wrong_models() {
     let dir = tmp("verify");
     let (data, structure) = record_and_structure(&dir);
     // A 0.1 rad doublet of 1 s pulses from 1 s, in a 6 s record.
-    let u =
-        haltere_sysid::signal::multistep(haltere_sysid::signal::DOUBLET, 0.1, 1.0, 1.0, 6.0, FS_HZ)
-            .expect("valid doublet");
+    let u = haltere::sysid::signal::multistep(
+        haltere::sysid::signal::DOUBLET,
+        0.1,
+        1.0,
+        1.0,
+        6.0,
+        FS_HZ,
+    )
+    .expect("valid doublet");
     let run = |zw: f64, name: &str| {
         let record = write_csv(&dir.join(name), zw, &u);
         let out = identify(&data, &structure)

@@ -5,6 +5,11 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
+/// The sharpness of the flight model's tanh pitch program (Faruque 2011, eq 5.3), the
+/// start of a tanh fit and the value of the synthetic model's pitch; the same number as
+/// `haltere_flight::kinematics::TANH_SHARPNESS`, which this crate does not depend on.
+pub const TANH_SHARPNESS: f64 = 2.7;
+
 /// A closed-form periodic angle history, evaluated at `2 pi f t`. Angles in rad.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "program", rename_all = "snake_case")]
@@ -363,7 +368,7 @@ fn starts(kind: ProgramKind, w: &[f64], y: &[f64]) -> Vec<Vec<f64>> {
             v
         }
         ProgramKind::Tanh => vec![
-            vec![half_range, 2.7, sin_ph, mean],
+            vec![half_range, TANH_SHARPNESS, sin_ph, mean],
             vec![amp, 1.0, sin_ph, mean],
         ],
         ProgramKind::Eq23 => {

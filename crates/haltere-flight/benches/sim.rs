@@ -15,10 +15,11 @@ use haltere_flight::Vehicle;
 use haltere_flight::aero::{AeroOptions, BodyMotion, wing_load};
 use haltere_flight::average::{AverageSettings, Averager};
 use haltere_flight::body::BodyState;
+use haltere_flight::body::{from_vec, to_vec};
 use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
 use haltere_flight::input::{Chirp, Excitation, Sweep};
 use haltere_flight::kinematics::{Input, Side};
-use haltere_flight::sim::{RunSpec, SimSettings, Simulator, from_vec, to_vec};
+use haltere_flight::sim::{RunSpec, SimSettings, Simulator};
 use haltere_flight::trim::{Trim, TrimRequest, trim};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -33,7 +34,7 @@ fn setup() -> (Vehicle, Trim) {
 }
 
 /// A longitudinal sweep: phi_off chirp 0.1-30 Hz, 0.5 deg, haltere on.
-fn sweep_run(sim: &Simulator<'_>, t: &Trim, start: &BodyState, duration: f64) -> usize {
+fn sweep_run(sim: &Simulator, t: &Trim, start: &BodyState, duration: f64) -> usize {
     let ex = [Excitation {
         channel: Input::PhiOff,
         signal: Box::new(Chirp {
@@ -68,10 +69,7 @@ fn sweep_run(sim: &Simulator<'_>, t: &Trim, start: &BodyState, duration: f64) ->
 fn benches(c: &mut Criterion) {
     let (v, t) = setup();
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
-    let x_trim = to_vec(&BodyState {
-        euler_rad: Vector3::new(0.0, t.theta_rad, 0.0),
-        ..Default::default()
-    });
+    let x_trim = to_vec(&t.body_state());
     let start = from_vec(&sim.mean_matched_start(&x_trim, &t.inputs));
     let period = 1.0 / t.inputs.collective.f_hz;
     let duration = WINGBEATS * period;

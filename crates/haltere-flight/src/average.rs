@@ -46,19 +46,23 @@ impl Default for AverageSettings {
 
 /// Computes stroke-averaged loads for one vehicle.
 #[derive(Debug, Clone)]
-pub struct Averager<'a> {
-    vehicle: &'a Vehicle,
+pub struct Averager {
+    vehicle: std::sync::Arc<Vehicle>,
     elements: Vec<BladeElement>,
     settings: AverageSettings,
 }
 
-impl<'a> Averager<'a> {
+impl Averager {
     /// An averager with the given discretisation.
     ///
     /// # Errors
     /// [`FlightError::BadSetting`] for an element count outside 1..=512 or fewer than 8 or
     /// more than 1,000,000 time steps.
-    pub fn new(vehicle: &'a Vehicle, settings: AverageSettings) -> Result<Self, FlightError> {
+    pub fn new(
+        vehicle: impl crate::shared::IntoShared,
+        settings: AverageSettings,
+    ) -> Result<Self, FlightError> {
+        let vehicle = vehicle.into_shared();
         if !(8..=1_000_000).contains(&settings.time_steps) {
             return Err(FlightError::BadSetting {
                 name: "time_steps".into(),
@@ -76,7 +80,12 @@ impl<'a> Averager<'a> {
 
     /// The vehicle.
     pub fn vehicle(&self) -> &Vehicle {
-        self.vehicle
+        &self.vehicle
+    }
+
+    /// The shared vehicle.
+    pub fn shared_vehicle(&self) -> &std::sync::Arc<Vehicle> {
+        &self.vehicle
     }
 
     /// The settings.
@@ -106,7 +115,7 @@ impl<'a> Averager<'a> {
             for k in 0..n {
                 let t = period * k as f64 / n as f64;
                 acc += wing_load(
-                    self.vehicle,
+                    &self.vehicle,
                     &self.elements,
                     &programs,
                     &wing,

@@ -21,6 +21,38 @@ pub struct BodyState {
     pub position_m: Vector3<f64>,
 }
 
+/// Number of state components: `u v w p q r phi theta psi north east down`.
+pub const N_STATE: usize = 12;
+
+/// A state as a flat array.
+pub type StateVec = [f64; N_STATE];
+
+/// Flattens a body state.
+pub fn to_vec(s: &BodyState) -> StateVec {
+    let (v, w, e, p) = (s.velocity_m_s, s.rates_rad_s, s.euler_rad, s.position_m);
+    [v.x, v.y, v.z, w.x, w.y, w.z, e.x, e.y, e.z, p.x, p.y, p.z]
+}
+
+/// The body state of a flat array.
+pub fn from_vec(x: &StateVec) -> BodyState {
+    BodyState {
+        velocity_m_s: Vector3::new(x[0], x[1], x[2]),
+        rates_rad_s: Vector3::new(x[3], x[4], x[5]),
+        euler_rad: Vector3::new(x[6], x[7], x[8]),
+        position_m: Vector3::new(x[9], x[10], x[11]),
+    }
+}
+
+/// The first [`N_DYN`] states, `(u, v, w, p, q, r, phi, theta)`: those the averaged
+/// dynamics depend on (heading and position do not act on the loads).
+pub const N_DYN: usize = 8;
+
+/// The dynamic states of a body state (see [`N_DYN`]).
+pub fn dynamic(s: &BodyState) -> [f64; N_DYN] {
+    let x = to_vec(s);
+    [x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]]
+}
+
 /// The time derivative of a [`BodyState`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BodyRates {

@@ -21,7 +21,7 @@ pub enum FlightError {
         message: String,
     },
     /// A vehicle value is outside its physical range.
-    #[error("{path}: {key} = {value} is out of range: {allowed}")]
+    #[error("{path}: {key} = {value} is outside the allowed range {allowed}")]
     OutOfRange {
         /// The file (or embedded vehicle name).
         path: String,
@@ -41,7 +41,7 @@ pub enum FlightError {
         embedded: String,
     },
     /// A setting passed to a computation is outside its valid range.
-    #[error("{name} = {value} is out of range: {allowed}")]
+    #[error("{name} = {value} is outside the allowed range {allowed}")]
     BadSetting {
         /// The setting.
         name: String,

@@ -19,13 +19,11 @@ use faer::Mat;
 use faer::prelude::Solve;
 use serde::Serialize;
 
+use crate::body::{N_DYN, N_STATE, StateVec, dynamic};
 use crate::error::FlightError;
 use crate::linearize::Jacobians;
-use crate::sim::{N_STATE, SimError, Simulator, StateVec, StrokeInputs};
+use crate::sim::{SimError, Simulator, StrokeInputs};
 use crate::trim::Trim;
-
-/// Number of dynamic states in the map: `u v w p q r phi theta`.
-pub const N_DYN: usize = 8;
 
 /// The result of the averaging check.
 #[derive(Debug, Clone, Serialize)]
@@ -62,7 +60,7 @@ fn embed(y: &[f64; N_DYN], template: &StateVec) -> StateVec {
 }
 
 /// The one-stroke map on the dynamic states.
-fn map(sim: &Simulator<'_>, held: &StrokeInputs, period: f64, y: &[f64; N_DYN]) -> [f64; N_DYN] {
+fn map(sim: &Simulator, held: &StrokeInputs, period: f64, y: &[f64; N_DYN]) -> [f64; N_DYN] {
     let x = sim.stroke_map(&embed(y, &[0.0; N_STATE]), held, period);
     let mut o = [0.0; N_DYN];
     o.copy_from_slice(&x[..N_DYN]);
@@ -84,7 +82,7 @@ fn eigenvalues(m: &Mat<f64>, what: &str) -> Result<Vec<[f64; 2]>, FlightError> {
 /// # Errors
 /// [`FlightError::TrimNotConverged`] when the Newton iteration for the orbit stalls;
 /// [`FlightError::NotFinite`] when the map or an eigensolver fails.
-pub fn floquet(sim: &Simulator<'_>, trim: &Trim, jac: &Jacobians) -> Result<Floquet, SimError> {
+pub fn floquet(sim: &Simulator, trim: &Trim, jac: &Jacobians) -> Result<Floquet, SimError> {
     let inputs = trim.inputs;
     let f = inputs.collective.f_hz;
     let period = 1.0 / f;
@@ -94,16 +92,7 @@ pub fn floquet(sim: &Simulator<'_>, trim: &Trim, jac: &Jacobians) -> Result<Floq
     let tip = omega * sim.vehicle().spec.wing.length_m;
     // Natural scales of the states, as in the linearization: tip speed, flapping rate, 1 rad.
     let scale = [tip, tip, tip, omega, omega, omega, 1.0, 1.0];
-    let mut y = [
-        trim.velocity_m_s[0],
-        0.0,
-        trim.velocity_m_s[2],
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        trim.theta_rad,
-    ];
+    let mut y = dynamic(&trim.body_state());
     let scaled_norm = |r: &[f64; N_DYN]| {
         r.iter()
             .zip(&scale)

@@ -19,10 +19,9 @@
 
 use serde::Serialize;
 
-use crate::body::body_to_earth;
+use crate::body::{StateVec, body_to_earth};
 use crate::kinematics::{Input, Inputs};
 use crate::linearize::Jacobians;
-use crate::sim::StateVec;
 use crate::trim::Trim;
 use crate::vehicle::{HeaveInput, PitchInput, Vehicle};
 

@@ -23,6 +23,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use haltere_lti::signal::{ChirpLaw, chirp_phase};
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::Input;
@@ -56,7 +57,7 @@ pub enum InputError {
         allowed: String,
     },
     /// A setting is out of range.
-    #[error("signal {index}: {key} = {value} is out of range: {allowed}")]
+    #[error("signal {index}: {key} = {value} is outside the allowed range {allowed}")]
     OutOfRange {
         /// Which signal (from 0).
         index: usize,
@@ -231,18 +232,11 @@ impl Chirp {
     /// The phase at `x` s into the sweep: `2 pi (f0 x + (f1 - f0) x^2 / (2 D))` (linear) or
     /// `2 pi f0 D (k^(x/D) - 1) / ln k`, `k = f1/f0` (logarithmic).
     pub fn phase(&self, x: f64) -> f64 {
-        let (f0, f1, d) = (self.f0_hz, self.f1_hz, self.duration_s);
-        match self.sweep {
-            Sweep::Linear => 2.0 * PI * (f0 * x + 0.5 * (f1 - f0) * x * x / d),
-            Sweep::Log => {
-                let lk = (f1 / f0).ln();
-                if lk.abs() < 1e-12 {
-                    2.0 * PI * f0 * x
-                } else {
-                    2.0 * PI * f0 * d * ((lk * x / d).exp() - 1.0) / lk
-                }
-            }
-        }
+        let law = match self.sweep {
+            Sweep::Linear => ChirpLaw::Linear,
+            Sweep::Log => ChirpLaw::Log,
+        };
+        chirp_phase(law, self.f0_hz, self.f1_hz, self.duration_s, x)
     }
 }
 

@@ -270,6 +270,10 @@ pub enum StrokeProgram {
     },
 }
 
+/// The sharpness `b` of the tanh pitch program, `alpha_g = alpha_max tanh(b sin(..))`:
+/// Faruque (2011) eq 5.3 fixes it at 2.7; larger values flip the wing faster at reversal.
+pub const TANH_SHARPNESS: f64 = 2.7;
+
 /// The geometric pitch program `alpha_g(t)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "program", rename_all = "snake_case", deny_unknown_fields)]
@@ -364,8 +368,9 @@ impl PitchProgram {
                 let amp = amplitude_deg.to_radians();
                 let x = w * t + phase_deg.to_radians();
                 let (s, c) = x.sin_cos();
-                let th = (2.7 * s).tanh();
-                (amp * th + ud, amp * sech2(2.7 * s) * 2.7 * c * w)
+                let b = TANH_SHARPNESS;
+                let th = (b * s).tanh();
+                (amp * th + ud, amp * sech2(b * s) * b * c * w)
             }
             PitchProgram::Combined {
                 a1_deg,

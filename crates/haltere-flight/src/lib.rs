@@ -27,6 +27,7 @@ pub mod hold;
 pub mod input;
 pub mod kinematics;
 pub mod linearize;
+pub mod shared;
 pub mod sim;
 pub mod trim;
 pub mod vehicle;

@@ -141,11 +141,10 @@ pub struct Jacobians {
 }
 
 fn state_vector(trim: &Trim) -> [f64; 8] {
-    let v = trim.velocity_m_s;
-    [v[0], 0.0, v[2], 0.0, 0.0, 0.0, 0.0, trim.theta_rad]
+    crate::body::dynamic(&trim.body_state())
 }
 
-fn rhs(avg: &Averager<'_>, x: &[f64; 8], inputs: &Inputs) -> Result<[f64; 8], FlightError> {
+fn rhs(avg: &Averager, x: &[f64; 8], inputs: &Inputs) -> Result<[f64; 8], FlightError> {
     let state = BodyState {
         velocity_m_s: Vector3::new(x[0], x[1], x[2]),
         rates_rad_s: Vector3::new(x[3], x[4], x[5]),
@@ -172,7 +171,7 @@ fn rhs(avg: &Averager<'_>, x: &[f64; 8], inputs: &Inputs) -> Result<[f64; 8], Fl
 
 /// The natural scale of each state, for step sizes: tip speed for velocities, flapping
 /// angular rate `2 pi f Phi` for body rates, 1 rad for angles.
-fn state_scales(avg: &Averager<'_>, trim: &Trim) -> [f64; 8] {
+fn state_scales(avg: &Averager, trim: &Trim) -> [f64; 8] {
     let c = trim.inputs.collective;
     let omega = 2.0 * std::f64::consts::PI * c.f_hz * c.stroke_amplitude_rad;
     let tip = omega * avg.vehicle().spec.wing.length_m;
@@ -226,7 +225,7 @@ where
 /// # Errors
 /// Propagates evaluation errors of the averaged model; [`FlightError::NotFinite`] if a
 /// derivative is not finite.
-pub fn jacobians(avg: &Averager<'_>, trim: &Trim) -> Result<Jacobians, FlightError> {
+pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
     let x0 = state_vector(trim);
     let scales = state_scales(avg, trim);
     // Entries smaller than 1e-9 of the row's natural magnitude (g for accelerations, g / R
@@ -281,7 +280,7 @@ pub fn jacobians(avg: &Averager<'_>, trim: &Trim) -> Result<Jacobians, FlightErr
 /// # Errors
 /// Propagates [`jacobians`] errors.
 pub fn linearize(
-    avg: &Averager<'_>,
+    avg: &Averager,
     trim: &Trim,
     set: StateSet,
 ) -> Result<(StateSpace, Jacobians), FlightError> {

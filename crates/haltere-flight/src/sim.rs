@@ -30,7 +30,7 @@ use serde::Serialize;
 
 use crate::aero::{AeroOptions, BodyMotion, Load, wing_load};
 use crate::average::DEFAULT_BLADE_ELEMENTS;
-use crate::body::{BodyState, rigid_body_rhs};
+use crate::body::{BodyState, N_STATE, StateVec, from_vec, rigid_body_rhs, to_vec};
 use crate::error::FlightError;
 use crate::haltere::HaltereFeedback;
 use crate::hold::HoldController;
@@ -40,9 +40,6 @@ use crate::vehicle::{BladeElement, Vehicle};
 
 /// Default RK4 steps per wingstroke; see `tests::rk4_converges_to_the_adaptive_reference`.
 pub const DEFAULT_STEPS_PER_WINGBEAT: usize = 32;
-
-/// Number of state components: `u v w p q r phi theta psi north east down`.
-pub const N_STATE: usize = 12;
 
 /// State names with units, as CSV headers.
 pub const STATE_HEADERS: [&str; N_STATE] = [
@@ -64,25 +61,6 @@ pub const STATE_HEADERS: [&str; N_STATE] = [
 pub const STATE_NAMES: [&str; N_STATE] = [
     "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "north", "east", "down",
 ];
-
-/// A state as a flat array.
-pub type StateVec = [f64; N_STATE];
-
-/// Flattens a body state.
-pub fn to_vec(s: &BodyState) -> StateVec {
-    let (v, w, e, p) = (s.velocity_m_s, s.rates_rad_s, s.euler_rad, s.position_m);
-    [v.x, v.y, v.z, w.x, w.y, w.z, e.x, e.y, e.z, p.x, p.y, p.z]
-}
-
-/// The body state of a flat array.
-pub fn from_vec(x: &StateVec) -> BodyState {
-    BodyState {
-        velocity_m_s: Vector3::new(x[0], x[1], x[2]),
-        rates_rad_s: Vector3::new(x[3], x[4], x[5]),
-        euler_rad: Vector3::new(x[6], x[7], x[8]),
-        position_m: Vector3::new(x[9], x[10], x[11]),
-    }
-}
 
 /// Where the model stops being valid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -330,8 +308,8 @@ pub struct RunSpec<'a> {
 
 /// The simulator of one vehicle at one discretisation.
 #[derive(Debug, Clone)]
-pub struct Simulator<'a> {
-    vehicle: &'a Vehicle,
+pub struct Simulator {
+    vehicle: std::sync::Arc<Vehicle>,
     elements: Vec<BladeElement>,
     programs: Programs,
     settings: SimSettings,
@@ -364,13 +342,17 @@ fn add(a: &StateVec, b: &StateVec, k: f64) -> StateVec {
     o
 }
 
-impl<'a> Simulator<'a> {
+impl Simulator {
     /// A simulator for the vehicle.
     ///
     /// # Errors
     /// [`FlightError::BadSetting`] for fewer than 4 or more than 4096 steps per wingbeat, a
     /// `record_every` of zero, non-positive limits, or a bad element count.
-    pub fn new(vehicle: &'a Vehicle, settings: SimSettings) -> Result<Self, SimError> {
+    pub fn new(
+        vehicle: impl crate::shared::IntoShared,
+        settings: SimSettings,
+    ) -> Result<Self, SimError> {
+        let vehicle = vehicle.into_shared();
         let bad = |name: &str, value: f64, allowed: &str| {
             SimError::Flight(FlightError::BadSetting {
                 name: name.into(),
@@ -406,16 +388,16 @@ impl<'a> Simulator<'a> {
         }
         let elements = vehicle.blade_elements(settings.blade_elements)?;
         Ok(Self {
+            programs: vehicle.programs(),
             vehicle,
             elements,
-            programs: vehicle.programs(),
             settings,
         })
     }
 
     /// The vehicle.
     pub fn vehicle(&self) -> &Vehicle {
-        self.vehicle
+        &self.vehicle
     }
 
     /// The settings.
@@ -435,7 +417,7 @@ impl<'a> Simulator<'a> {
         let mut total = Load::default();
         for (k, side) in Side::BOTH.into_iter().enumerate() {
             total += wing_load(
-                self.vehicle,
+                &self.vehicle,
                 &self.elements,
                 &self.programs,
                 &held.wings[k],
@@ -451,7 +433,7 @@ impl<'a> Simulator<'a> {
     /// The state derivative at `tau` s into the stroke.
     pub fn rhs(&self, x: &StateVec, held: &StrokeInputs, tau_s: f64) -> StateVec {
         let s = from_vec(x);
-        let d = rigid_body_rhs(self.vehicle, &s, &self.load(x, held, tau_s));
+        let d = rigid_body_rhs(&self.vehicle, &s, &self.load(x, held, tau_s));
         let (a, w, e, v) = (
             d.accel_m_s2,
             d.ang_accel_rad_s2,

@@ -85,6 +85,16 @@ pub struct Trim {
 }
 
 impl Trim {
+    /// The trimmed body state: the trim velocity (no sideslip), pitched by `theta`, level,
+    /// at rest in rotation, at the origin.
+    pub fn body_state(&self) -> crate::body::BodyState {
+        crate::body::BodyState {
+            velocity_m_s: Vector3::new(self.velocity_m_s[0], 0.0, self.velocity_m_s[2]),
+            euler_rad: Vector3::new(0.0, self.theta_rad, 0.0),
+            ..Default::default()
+        }
+    }
+
     /// The trimmed inputs and attitude as `(name, value, unit)` rows, in the input naming
     /// convention (`f`, `Phi`, `beta`, `phi_off`, `u_d`, then `theta`).
     pub fn rows(&self) -> Vec<(&'static str, f64, &'static str)> {
@@ -141,7 +151,7 @@ pub fn level_flight_motion(speed_m_s: f64, theta: f64) -> BodyMotion {
 }
 
 struct Problem<'a> {
-    avg: &'a Averager<'a>,
+    avg: &'a Averager,
     base: Inputs,
     heave: Input,
     pitch: Input,
@@ -211,7 +221,7 @@ impl Problem<'_> {
 /// [`FlightError::TrimInfeasible`] when the heave input reaches its limit without carrying
 /// the weight (saying the C_L needed and available), [`FlightError::TrimNotConverged`] when
 /// Newton's method stalls, [`FlightError::BadSetting`] for a negative or non-finite speed.
-pub fn trim(avg: &Averager<'_>, req: &TrimRequest) -> Result<Trim, FlightError> {
+pub fn trim(avg: &Averager, req: &TrimRequest) -> Result<Trim, FlightError> {
     let v = avg.vehicle();
     if !(req.speed_m_s.is_finite() && req.speed_m_s >= 0.0) {
         return Err(FlightError::BadSetting {

@@ -32,7 +32,7 @@ fn symmetric_rotation() -> Vehicle {
     vehicle_with(Some(("phase_deg = 24.0", "phase_deg = 0.0")))
 }
 
-fn trimmed(v: &Vehicle, settings: AverageSettings) -> (Averager<'_>, Trim) {
+fn trimmed(v: &Vehicle, settings: AverageSettings) -> (Averager, Trim) {
     let avg = Averager::new(v, settings).unwrap();
     let t = trim(&avg, &TrimRequest::for_vehicle(v, 0.0)).unwrap();
     (avg, t)

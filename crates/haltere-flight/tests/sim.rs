@@ -6,13 +6,13 @@ use haltere_flight::Vehicle;
 use haltere_flight::aero::AeroOptions;
 use haltere_flight::average::{AverageSettings, Averager};
 use haltere_flight::body::{BodyState, body_to_earth};
+use haltere_flight::body::{N_STATE, StateVec, from_vec, to_vec};
 use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
 use haltere_flight::input::{Excitation, Step};
 use haltere_flight::kinematics::Input;
 use haltere_flight::linearize::{StateSet, linearize};
 use haltere_flight::sim::{
-    Limits, N_STATE, Record, RunSpec, SimError, SimSettings, Simulator, StateVec, StrokeInputs,
-    from_vec, to_vec,
+    Limits, Record, RunSpec, SimError, SimSettings, Simulator, StrokeInputs,
 };
 use haltere_flight::trim::{Trim, TrimRequest, trim};
 use nalgebra::{SVector, Vector3};
@@ -22,7 +22,7 @@ const W: usize = 2;
 const Q: usize = 4;
 const THETA: usize = 7;
 
-fn trimmed(v: &Vehicle, aero: AeroOptions) -> (Averager<'_>, Trim) {
+fn trimmed(v: &Vehicle, aero: AeroOptions) -> (Averager, Trim) {
     let avg = Averager::new(
         v,
         AverageSettings {
@@ -35,16 +35,8 @@ fn trimmed(v: &Vehicle, aero: AeroOptions) -> (Averager<'_>, Trim) {
     (avg, t)
 }
 
-fn trim_state(t: &Trim) -> BodyState {
-    BodyState {
-        velocity_m_s: Vector3::new(t.velocity_m_s[0], 0.0, t.velocity_m_s[2]),
-        euler_rad: Vector3::new(0.0, t.theta_rad, 0.0),
-        ..Default::default()
-    }
-}
-
 fn run(
-    sim: &Simulator<'_>,
+    sim: &Simulator,
     t: &Trim,
     x0: BodyState,
     excitations: &[Excitation],
@@ -66,7 +58,7 @@ fn run(
 }
 
 struct Reference<'a> {
-    sim: &'a Simulator<'a>,
+    sim: &'a Simulator,
     held: StrokeInputs,
 }
 
@@ -88,7 +80,7 @@ impl ode_solvers::System<f64, SVector<f64, N_STATE>> for Reference<'_> {
 fn rk4_converges_to_the_adaptive_reference() {
     let v = Vehicle::load("drosophila-male").unwrap();
     let (_, t) = trimmed(&v, AeroOptions::default());
-    let mut x0 = trim_state(&t);
+    let mut x0 = t.body_state();
     x0.velocity_m_s += Vector3::new(0.03, 0.01, 0.05);
     x0.rates_rad_s += Vector3::new(1.0, 2.0, -1.0);
     let period = 1.0 / t.inputs.collective.f_hz;
@@ -163,7 +155,7 @@ fn trim_holds_over_one_second() {
     let (_, t) = trimmed(&v, AeroOptions::default());
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
     let h = HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL);
-    let x_trim = to_vec(&trim_state(&t));
+    let x_trim = to_vec(&t.body_state());
     let start = from_vec(&sim.mean_matched_start(&x_trim, &t.inputs));
     let rec = run(&sim, &t, start, &[], Some(h), 1.0).unwrap();
     assert!(rec.complete);
@@ -203,7 +195,7 @@ fn heave_perturbation_persists_without_perturbation_velocities() {
             },
         )
         .unwrap();
-        let mut x0 = from_vec(&sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs));
+        let mut x0 = from_vec(&sim.mean_matched_start(&to_vec(&t.body_state()), &t.inputs));
         let base = run(&sim, &t, x0, &[], None, 0.2).unwrap();
         x0.velocity_m_s.z += dw;
         let pert = run(&sim, &t, x0, &[], None, 0.2).unwrap();
@@ -319,7 +311,7 @@ fn phi_step_matches_the_linear_heave_model() {
     let zw = ss.a[(1, 1)];
     let zphi = ss.b[(1, ss.input_index("Phi").unwrap())];
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
-    let start = from_vec(&sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs));
+    let start = from_vec(&sim.mean_matched_start(&to_vec(&t.body_state()), &t.inputs));
     let dphi = 0.5f64.to_radians();
     let h = || Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL));
     let duration = 0.4;
@@ -385,7 +377,7 @@ fn haltere_moves_the_unstable_pair_into_the_left_half_plane() {
         .fold(f64::MIN, f64::max);
     assert!(bare_re > 0.0, "the averaged bare airframe is unstable");
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
-    let start = from_vec(&sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs));
+    let start = from_vec(&sim.mean_matched_start(&to_vec(&t.body_state()), &t.inputs));
     let mut pert = start;
     pert.velocity_m_s.x += 0.005;
     let h = || Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL));
@@ -407,7 +399,7 @@ fn divergent_run_stops_with_the_divergence_error() {
     let v = Vehicle::load("drosophila-male").unwrap();
     let (_, t) = trimmed(&v, AeroOptions::default());
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
-    let mut x0 = trim_state(&t);
+    let mut x0 = t.body_state();
     x0.velocity_m_s.x += 0.02;
     match run(&sim, &t, x0, &[], None, 2.0) {
         Err(SimError::Diverged(d)) => {
@@ -500,7 +492,7 @@ fn hold_loop_keeps_the_altitude_and_is_recorded_as_command() {
     let (avg, t) = trimmed(&v, AeroOptions::default());
     let jac = haltere_flight::linearize::jacobians(&avg, &t).unwrap();
     let sim = Simulator::new(&v, SimSettings::default()).unwrap();
-    let start = sim.mean_matched_start(&to_vec(&trim_state(&t)), &t.inputs);
+    let start = sim.mean_matched_start(&to_vec(&t.body_state()), &t.inputs);
     let h = || Some(HaltereFeedback::new(&v.spec.haltere, HaltereAxes::ALL));
     let bw = haltere_flight::hold::HoldBandwidths::default();
     let hold = haltere_flight::hold::HoldController::design(&v, &t, &jac, bw, &start);
@@ -557,7 +549,7 @@ fn a_stopped_run_keeps_its_record_marked_incomplete() {
     let rec = sim
         .run(
             RunSpec {
-                initial: trim_state(&t),
+                initial: t.body_state(),
                 base_inputs: t.inputs,
                 trim_velocity_m_s: Vector3::zeros(),
                 excitations: &[],

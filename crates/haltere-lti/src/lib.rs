@@ -11,6 +11,7 @@ pub mod feedback;
 pub mod freq;
 pub mod model;
 pub mod modes;
+pub mod signal;
 pub mod table;
 pub mod uncertainty;
 

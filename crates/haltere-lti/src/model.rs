@@ -356,6 +356,43 @@ impl StateSpace {
         index_of("outputs", "output", &self.outputs, name)
     }
 
+    /// The stability or control derivative `d(row)/d(col)`: `A[row][col]` when `col` is a
+    /// state, else `B[row][col]` (the flight-mechanics naming: `entry("q", "u")` is `M_u`,
+    /// `entry("q", "beta")` is `M_beta`).
+    ///
+    /// ```
+    /// use haltere_lti::StateSpace;
+    /// let ss = StateSpace::new(
+    ///     faer::mat![[-1.0, 2.0], [0.0, -3.0]],
+    ///     faer::mat![[0.5], [4.0]],
+    ///     vec!["u".into(), "q".into()],
+    ///     vec!["d".into()],
+    /// )?;
+    /// assert_eq!(ss.entry("u", "q")?, 2.0);
+    /// assert_eq!(ss.entry("q", "d")?, 4.0);
+    /// assert!(ss.entry("q", "nope").is_err());
+    /// # Ok::<(), haltere_lti::ModelError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`ModelError::UnknownName`] when `row` is not a state or `col` neither a state nor an
+    /// input.
+    pub fn entry(&self, row: &str, col: &str) -> Result<f64, ModelError> {
+        let i = self.state_index(row)?;
+        Ok(match self.state_index(col) {
+            Ok(j) => self.a[(i, j)],
+            Err(_) => self.b[(i, self.input_index(col)?)],
+        })
+    }
+
+    /// The poles: the eigenvalues of `A`.
+    ///
+    /// # Errors
+    /// When the eigen-decomposition does not converge.
+    pub fn poles(&self) -> Result<Vec<Complex64>, crate::AnalysisError> {
+        crate::modes::eigenvalues(&self.a)
+    }
+
     /// The unit of a signal, or `""` when unknown.
     pub fn unit(&self, name: &str) -> &str {
         self.units.get(name).map_or("", String::as_str)

@@ -6,6 +6,8 @@
 
 use std::f64::consts::PI;
 
+use haltere_lti::signal::{ChirpLaw, chirp_phase};
+
 use crate::SysidError;
 
 fn check_positive(field: &'static str, value: f64) -> Result<(), SysidError> {
@@ -72,20 +74,12 @@ impl Sweep {
 
     /// Phase (rad) at time `t_s` of the sweep proper, `phi(t) = 2 pi int_0^t f`.
     fn phase(&self, t_s: f64) -> f64 {
-        let (f0, f1, t_end) = (self.f0_hz, self.f1_hz, self.duration_s);
-        match self.law {
-            SweepLaw::Linear => 2.0 * PI * (f0 * t_s + (f1 - f0) * t_s * t_s / (2.0 * t_end)),
-            SweepLaw::Log => {
-                let k = (f1 / f0).ln();
-                2.0 * PI * f0 * t_end / k * ((k * t_s / t_end).exp() - 1.0)
-            }
-            SweepLaw::Cifer { .. } => {
-                const C1: f64 = 4.0;
-                const C2: f64 = 0.0187;
-                let (w0, w1) = (2.0 * PI * f0, 2.0 * PI * f1);
-                w0 * t_s + (w1 - w0) * C2 * (t_end / C1 * ((C1 * t_s / t_end).exp() - 1.0) - t_s)
-            }
-        }
+        let law = match self.law {
+            SweepLaw::Linear => ChirpLaw::Linear,
+            SweepLaw::Log => ChirpLaw::Log,
+            SweepLaw::Cifer { .. } => ChirpLaw::Cifer,
+        };
+        chirp_phase(law, self.f0_hz, self.f1_hz, self.duration_s, t_s)
     }
 
     /// The sampled sweep.

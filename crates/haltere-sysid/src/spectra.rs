@@ -106,6 +106,46 @@ pub struct SpectralMatrix {
 }
 
 impl SpectralMatrix {
+    /// Pools the spectral matrices of several records on one grid and window (CIFER's
+    /// concatenation of records at the spectral level, Tischler & Remple 2012, ch 7): at
+    /// each frequency the average of the records' `G`, each weighted by its equivalent
+    /// number of averages, which add.
+    ///
+    /// # Errors
+    /// [`SysidError::Length`] for no parts, or parts of different channel counts or grids.
+    pub fn pool(parts: &[SpectralMatrix]) -> Result<SpectralMatrix, SysidError> {
+        let first = parts.first().ok_or_else(|| SysidError::Length {
+            signal: "spectral matrices to pool".into(),
+            expected: 1,
+            found: 0,
+        })?;
+        let c2 = first.channels * first.channels;
+        let mut acc = first.clone();
+        for (k, g) in acc.g.iter_mut().enumerate() {
+            *g *= first.averages[k / c2];
+        }
+        for sm in &parts[1..] {
+            if sm.channels != first.channels || sm.g.len() != first.g.len() {
+                return Err(SysidError::Length {
+                    signal: "pooled spectral matrix (channels x channels x frequencies)".into(),
+                    expected: first.g.len(),
+                    found: sm.g.len(),
+                });
+            }
+            for (k, g) in acc.g.iter_mut().enumerate() {
+                *g += sm.g[k] * sm.averages[k / c2];
+            }
+            for (a, b) in acc.averages.iter_mut().zip(&sm.averages) {
+                *a += b;
+            }
+        }
+        let avgs = acc.averages.clone();
+        for (k, g) in acc.g.iter_mut().enumerate() {
+            *g /= avgs[k / c2].max(1e-300);
+        }
+        Ok(acc)
+    }
+
     /// `G_ij` at frequency index `k` (`conj(X_i) X_j`, so `G_ji = conj(G_ij)`).
     pub fn at(&self, k: usize, i: usize, j: usize) -> Complex64 {
         let c = self.channels;
@@ -487,6 +527,48 @@ mod tests {
         let sm = spectral_matrix(&[&s], fs, welch, &FreqGrid::Fft).expect("valid");
         let power: f64 = (0..sm.freq_hz.len()).map(|k| sm.at(k, 0, 0).re * df).sum();
         assert!((power - a * a / 2.0).abs() < 1e-9);
+    }
+
+    /// Pooling two records' spectral matrices equals the spectral matrix of the two records
+    /// end to end, when every Welch segment of the joined record lies in one of them: here
+    /// both are sums of sines with whole periods per segment (so every segment has zero
+    /// mean) and the segments do not overlap, so the joined record's 8 segments are the 4 of
+    /// each.
+    #[test]
+    fn pooling_records_equals_joining_them() {
+        let (len, fs) = (256, 100.0);
+        let signal = |a: f64, b: f64| -> Vec<Vec<f64>> {
+            let t = |i: usize| 2.0 * PI * i as f64 / len as f64;
+            let x: Vec<f64> = (0..4 * len)
+                .map(|i| a * (3.0 * t(i)).sin() + b * (7.0 * t(i)).cos())
+                .collect();
+            let y: Vec<f64> = (0..4 * len)
+                .map(|i| b * (3.0 * t(i) + 0.4).sin() - a * (11.0 * t(i)).sin())
+                .collect();
+            vec![x, y]
+        };
+        let (ra, rb) = (signal(1.0, 0.3), signal(-0.4, 1.2));
+        let welch = Welch {
+            segment_len: len,
+            overlap_len: 0,
+        };
+        let sm = |r: &[Vec<f64>]| {
+            let ch: Vec<&[f64]> = r.iter().map(Vec::as_slice).collect();
+            spectral_matrix(&ch, fs, welch, &FreqGrid::Fft).expect("valid")
+        };
+        let joined: Vec<Vec<f64>> = (0..2)
+            .map(|c| [ra[c].clone(), rb[c].clone()].concat())
+            .collect();
+        let pooled = SpectralMatrix::pool(&[sm(&ra), sm(&rb)]).expect("same shapes");
+        let whole = sm(&joined);
+        let scale = whole.g.iter().map(|g| g.norm()).fold(0.0, f64::max);
+        for (p, w) in pooled.g.iter().zip(&whole.g) {
+            assert!((p - w).norm() < 1e-9 * scale, "{p} vs {w}");
+        }
+        for (p, w) in pooled.averages.iter().zip(&whole.averages) {
+            assert!((p - w).abs() < 1e-12, "{p} vs {w} averages");
+        }
+        assert!(SpectralMatrix::pool(&[]).is_err());
     }
 
     /// The CZT grid reproduces the FFT grid when asked for FFT-bin frequencies.

@@ -5,10 +5,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Result;
-use haltere_lti::analysis::{Analysis, analyze};
-use haltere_lti::control::Combination;
-use haltere_lti::freq::HandlingQualities;
-use serde_json::{Value, json};
+use haltere::analysis::ModelAnalysis;
+use haltere::lti::analysis::{Analysis, analyze};
 
 /// Arguments of `haltere analyze`.
 #[derive(clap::Args, Debug)]
@@ -18,7 +16,7 @@ pub struct Args {
     pub model: String,
     /// Which published numbers `published:` reads.
     #[command(flatten)]
-    pub published: crate::published::Source,
+    pub published: crate::PublishedArgs,
     /// Reverse the sign of these inputs (comma separated) before analysis, so that a loop
     /// through a negative control derivative is a negative-feedback loop.
     #[arg(long, value_delimiter = ',')]
@@ -42,65 +40,8 @@ pub struct OutputArgs {
     pub force: bool,
 }
 
-/// A number, or the string `"inf"` where the quantity is infinite (no crossing).
-pub fn or_inf(v: Option<f64>) -> Value {
-    v.map_or(json!("inf"), |x| json!(x))
-}
-
 fn hz(v: Option<f64>) -> Option<f64> {
     v.map(|w| w / (2.0 * std::f64::consts::PI))
-}
-
-fn hq_json(input: &str, output: &str, h: &HandlingQualities) -> Value {
-    let m = &h.margins;
-    json!({
-        "input": input,
-        "output": output,
-        "gain_margin_db": or_inf(m.gain_margin_db),
-        "phase_crossover_rad_s": m.phase_crossover_rad_s,
-        "phase_margin_deg": or_inf(m.phase_margin_deg),
-        "gain_crossover_rad_s": m.gain_crossover_rad_s,
-        "omega_180_rad_s": h.omega_180_rad_s,
-        "bandwidth_gain_rad_s": or_inf(h.bandwidth_gain_rad_s),
-        "bandwidth_phase_rad_s": or_inf(h.bandwidth_phase_rad_s),
-        "bandwidth_rad_s": or_inf(h.bandwidth_rad_s),
-        "bandwidth_gain_hz": or_inf(hz(h.bandwidth_gain_rad_s)),
-        "bandwidth_phase_hz": or_inf(hz(h.bandwidth_phase_rad_s)),
-        "phase_delay_s": h.phase_delay_s,
-    })
-}
-
-/// A combination as JSON: rank and, when A is Hurwitz, the gramian measures.
-pub fn combination_json(c: &Combination) -> Value {
-    let r = c.reachability.as_ref();
-    json!({
-        "inputs": c.inputs,
-        "rank": c.rank.rank,
-        "n": c.rank.n,
-        "controllable": c.rank.full(),
-        "singular_values": c.rank.singular_values,
-        "det_sqrt_gramian": r.map(|r| r.det_sqrt_gramian),
-        "frobenius_sqrt_gramian": r.map(|r| r.frobenius_sqrt_gramian),
-        "ellipsoid_semi_axes": r.map(|r| r.axes.iter().map(|a| a.length).collect::<Vec<_>>()),
-        "gramian": r.map(|r| &r.gramian),
-        "gramian_error": c.reachability_error,
-    })
-}
-
-/// The analysis as one JSON object.
-pub fn to_json(a: &Analysis) -> Value {
-    json!({
-        "states": a.model.states,
-        "inputs": a.model.inputs,
-        "outputs": a.model.outputs,
-        "provenance": a.model.provenance,
-        "eigenvalues": a.modes.iter().map(|m| [m.re, m.im]).collect::<Vec<_>>(),
-        "modes": a.modes,
-        "responses": a.responses.iter()
-            .map(|r| hq_json(&r.input, &r.output, &r.qualities)).collect::<Vec<_>>(),
-        "controllability": a.controllability.iter().map(combination_json)
-            .collect::<Vec<_>>(),
-    })
 }
 
 /// The analysis as text.
@@ -220,7 +161,7 @@ pub fn emit(text: &str, out: &OutputArgs) -> Result<()> {
 /// # Errors
 /// Model loading and analysis errors, output errors.
 pub fn run(args: &Args) -> Result<()> {
-    let mut model = crate::published::load_model(&args.model, &args.published)?;
+    let mut model = haltere::published::load_model(&args.model, &args.published.load()?)?;
     for u in &args.reverse_sign {
         let unit = model.unit(u).to_string();
         model.scale_input(u, -1.0, &unit)?;
@@ -231,9 +172,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let a = analyze(model)?;
     let text = if args.out.json {
-        let mut t = serde_json::to_string_pretty(&to_json(&a))?;
-        t.push('\n');
-        t
+        haltere::to_json_pretty(&ModelAnalysis::from(&a))? + "\n"
     } else {
         to_text(&a)
     };

@@ -5,18 +5,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
-use haltere_digitize::camera::{Camera, Projection, read_dlt_csv, write_dlt_csv};
-use haltere_digitize::pipeline::{
+use haltere::digitize::camera::{Camera, Projection, read_dlt_csv, write_dlt_csv};
+use haltere::digitize::pipeline::{
     AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, read_angles_csv, score,
     search_centre, write_angles_csv,
 };
-use haltere_digitize::silhouette::{
+use haltere::digitize::silhouette::{
     Grey, Mask, SilhouetteParams, apply_roi, extract, list_frames, median_background, read_grey,
     write_png,
 };
-use haltere_digitize::synth::{
-    Imaging, Kinematics, ModelInsect, Occlusion, orthogonal_rig, render_frame,
-};
+use haltere::digitize::synth::{Imaging, Occlusion, orthogonal_rig, render_frame};
 
 /// Arguments of `haltere digitize`.
 #[derive(clap::Args)]
@@ -123,38 +121,9 @@ pub fn run(args: &Args) -> Result<()> {
     }
 }
 
-/// The model insect of a flight vehicle (embedded name or path): the wing planform (R,
-/// area, r1_hat, r2_hat) from the vehicle file, on the body shape of the Calliphora model
-/// for a vehicle named calliphora* and of the Drosophila model otherwise, scaled to the
-/// vehicle's wing length (see [`ModelInsect::with_planform`]). The vehicle's hovering
-/// angle and stroke plane are model conventions of the flight model, not the pose the
-/// cameras see, so the body angle and stroke plane stay the template's.
-fn model_for(vehicle: &str) -> Result<ModelInsect> {
-    let v = haltere_flight::Vehicle::load(vehicle)?;
-    let template = if v.spec.name.starts_with("calliphora") {
-        ModelInsect::calliphora()
-    } else {
-        ModelInsect::drosophila()
-    };
-    let w = &v.spec.wing;
-    Ok(template.with_planform(&v.spec.name, w.length_m, w.area_m2, w.r1_hat, w.r2_hat)?)
-}
-
-fn kinematics_for(model: &ModelInsect, name: Option<&str>) -> Result<Kinematics> {
-    Ok(match name {
-        Some("drosophila-hover") => Kinematics::drosophila_hover(),
-        Some("calliphora-forward") => Kinematics::calliphora_forward(),
-        Some(other) => {
-            bail!("unknown kinematics {other:?}; known: drosophila-hover, calliphora-forward")
-        }
-        None if model.name == "calliphora" => Kinematics::calliphora_forward(),
-        None => Kinematics::drosophila_hover(),
-    })
-}
-
 fn synth(a: &SynthArgs) -> Result<()> {
-    let model = model_for(&a.vehicle)?;
-    let kin = kinematics_for(&model, a.kinematics.as_deref())?;
+    let model = haltere::bridge::model_insect(&haltere::flight::Vehicle::load(&a.vehicle)?)?;
+    let kin = haltere::bridge::synthetic_kinematics(&model, a.kinematics.as_deref())?;
     if a.frames == 0 {
         bail!("--frames must be at least 1");
     }
@@ -266,7 +235,7 @@ fn digitize(a: &RunArgs) -> Result<()> {
             out.display()
         );
     }
-    let model = model_for(&a.vehicle)?;
+    let model = haltere::bridge::model_insect(&haltere::flight::Vehicle::load(&a.vehicle)?)?;
     let dlt = read_dlt_csv(
         &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
     )?;
@@ -300,7 +269,7 @@ fn digitize(a: &RunArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     let sp = SilhouetteParams::default();
     let roi: Option<[u32; 4]> = a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]);
-    let masks = |i: usize| -> Result<Vec<Mask>, haltere_digitize::DigitizeError> {
+    let masks = |i: usize| -> Result<Vec<Mask>, haltere::digitize::DigitizeError> {
         vs.iter()
             .map(|v| {
                 let g = read_grey(&v.frames[i])?;
@@ -352,7 +321,7 @@ fn score_cmd(a: &ScoreArgs) -> Result<()> {
     };
     let s = score(&read(&a.truth)?, &read(&a.measured)?)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        println!("{}", haltere::to_json_pretty(&s)?);
     } else {
         println!(
             "mean absolute wing-angle error {:.2} deg over {} frames ({} missing)",
@@ -363,32 +332,4 @@ fn score_cmd(a: &ScoreArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The model takes the vehicle file's planform (mean chord = S / R) and scales the
-    /// template body by the wing-length ratio: checked for the female Drosophila, whose
-    /// R = 2.355 mm differs from the template's 2.12 mm; an unknown vehicle is an error.
-    #[test]
-    fn model_takes_the_vehicle_planform() {
-        let v = haltere_flight::Vehicle::load("drosophila-female").expect("embedded");
-        let m = model_for("drosophila-female").expect("model");
-        let t = ModelInsect::drosophila();
-        let w = &v.spec.wing;
-        assert_eq!(m.wing_length_m, w.length_m);
-        assert!((m.mean_chord_m - w.area_m2 / w.length_m).abs() < 1e-15);
-        assert_eq!((m.r1_hat, m.r2_hat), (w.r1_hat, w.r2_hat));
-        let k = w.length_m / t.wing_length_m;
-        for (a, b) in m.thorax.semi_axes_m.iter().zip(t.thorax.semi_axes_m) {
-            assert!((a - k * b).abs() < 1e-15);
-        }
-        assert_eq!(
-            model_for("calliphora").expect("model").wing_length_m,
-            9.4e-3
-        );
-        assert!(model_for("no-such-fly").is_err());
-    }
 }

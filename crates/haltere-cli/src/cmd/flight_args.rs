@@ -1,11 +1,11 @@
 //! Options shared by the commands that evaluate the flight model.
 
 use anyhow::{Context, Result};
-use haltere_flight::Vehicle;
-use haltere_flight::aero::AeroOptions;
-use haltere_flight::average::{AverageSettings, DEFAULT_BLADE_ELEMENTS, DEFAULT_TIME_STEPS};
-use haltere_flight::trim::{Trim, TrimRequest};
-use haltere_flight::vehicle::{HeaveInput, PitchInput};
+use haltere::flight::Vehicle;
+use haltere::flight::aero::AeroOptions;
+use haltere::flight::average::{AverageSettings, DEFAULT_BLADE_ELEMENTS, DEFAULT_TIME_STEPS};
+use haltere::flight::trim::{Trim, TrimRequest};
+use haltere::flight::vehicle::{HeaveInput, PitchInput};
 
 /// The vehicle, flight condition and model discretisation.
 #[derive(clap::Args, Debug, Clone)]
@@ -76,8 +76,13 @@ impl FlightArgs {
     }
 
     /// Trims the vehicle at the requested speed with the file's trim choices.
-    pub fn trim(&self, avg: &haltere_flight::average::Averager<'_>) -> Result<Trim> {
-        let mut req = TrimRequest::for_vehicle(avg.vehicle(), self.speed);
+    pub fn trim(&self, avg: &haltere::flight::average::Averager) -> Result<Trim> {
+        haltere::flight::trim::trim(avg, &self.trim_request(avg.vehicle())).context("trimming")
+    }
+
+    /// The trim at the requested speed, with the file's trim choices or the overrides.
+    pub fn trim_request(&self, vehicle: &Vehicle) -> TrimRequest {
+        let mut req = TrimRequest::for_vehicle(vehicle, self.speed);
         if let Some(h) = self.trim_heave {
             req.heave = match h {
                 HeaveArg::F => HeaveInput::Frequency,
@@ -90,6 +95,6 @@ impl FlightArgs {
                 PitchArg::Beta => PitchInput::StrokePlane,
             };
         }
-        haltere_flight::trim::trim(avg, &req).context("trimming")
+        req
     }
 }

@@ -3,10 +3,10 @@
 //! of the averaged linear model.
 
 use anyhow::Result;
-use haltere_flight::average::Averager;
-use haltere_flight::floquet::floquet;
-use haltere_flight::linearize::jacobians;
-use haltere_flight::sim::{DEFAULT_STEPS_PER_WINGBEAT, SimSettings, Simulator};
+use haltere::flight::average::Averager;
+use haltere::flight::floquet::floquet;
+use haltere::flight::linearize::jacobians;
+use haltere::flight::sim::{DEFAULT_STEPS_PER_WINGBEAT, SimSettings, Simulator};
 
 use super::flight_args::FlightArgs;
 
@@ -40,21 +40,13 @@ pub fn run(args: &Args) -> Result<()> {
     )?;
     let fl = floquet(&sim, &trim, &jac)?;
     if args.json {
-        let obj = serde_json::json!({
-            "vehicle": vehicle.name(),
-            "period_s": fl.period_s,
-            "multipliers": fl.multipliers,
-            "averaged": fl.averaged,
-            "averaged_eigenvalues": fl.averaged_eigenvalues,
-            "difference": fl.difference,
-            "modes": fl.modes,
-            "orbit": fl.orbit,
-            "newton_iterations": fl.iterations,
-            "residual": fl.residual,
-            "steps_per_wingbeat": args.steps_per_wingbeat,
-            "blade_elements": args.flight.blade_elements,
-        });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        let obj = haltere::json::floquet(
+            &vehicle,
+            &fl,
+            args.steps_per_wingbeat,
+            args.flight.blade_elements,
+        );
+        println!("{}", haltere::to_json_pretty(&obj)?);
         return Ok(());
     }
     println!(

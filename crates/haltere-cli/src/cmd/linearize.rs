@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use haltere_flight::average::Averager;
-use haltere_flight::linearize::{StateSet, linearize};
-use haltere_lti::model::mat_to_rows;
+use haltere::flight::average::Averager;
+use haltere::flight::linearize::{StateSet, linearize};
+use haltere::lti::model::mat_to_rows;
 
 use super::flight_args::FlightArgs;
 use crate::output::write_new_file;

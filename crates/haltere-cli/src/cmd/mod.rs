@@ -25,7 +25,7 @@ pub fn positive(text: &str) -> Result<f64, String> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v} is out of range: it must be finite and > 0"))
+        Err(format!("{v} is outside the allowed range (0, inf)"))
     }
 }
 
@@ -41,7 +41,7 @@ pub fn non_negative(text: &str) -> Result<f64, String> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v} is out of range: it must be finite and >= 0"))
+        Err(format!("{v} is outside the allowed range [0, inf)"))
     }
 }
 
@@ -55,7 +55,7 @@ mod tests {
         assert_eq!(non_negative("0"), Ok(0.0));
         for bad in ["0", "-1", "nan", "inf"] {
             let e = positive(bad).expect_err(bad);
-            assert!(e.contains("out of range"), "{bad}: {e}");
+            assert!(e.contains("outside the allowed range"), "{bad}: {e}");
         }
         for bad in ["-0.5", "NaN", "-inf"] {
             assert!(non_negative(bad).is_err(), "{bad}");

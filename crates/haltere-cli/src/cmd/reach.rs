@@ -3,11 +3,10 @@
 use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
-use haltere_lti::StateSpace;
-use haltere_lti::control::{Combination, combination, percent_gain, rank_combinations};
-use serde_json::{Value, json};
+use haltere::analysis::{AngleUnit, Reach, ReachRanking, convert_inputs};
+use haltere::lti::control::{Combination, combination, percent_gain, rank_combinations};
 
-use super::analyze::{OutputArgs, combination_json, emit};
+use super::analyze::{OutputArgs, emit};
 
 /// Units in which the chosen inputs are measured.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,7 +25,7 @@ pub struct Args {
     pub model: String,
     /// Which published numbers `published:` reads.
     #[command(flatten)]
-    pub published: crate::published::Source,
+    pub published: crate::PublishedArgs,
     /// Inputs to use, comma separated (e.g. `beta,phi_off`).
     #[arg(long, value_delimiter = ',', required = true)]
     pub inputs: Vec<String>,
@@ -45,26 +44,13 @@ pub struct Args {
     pub out: OutputArgs,
 }
 
-/// Rescales the named angle inputs to `units`.
-///
-/// # Errors
-/// An unknown input, or one whose unit is not an angle.
-pub fn convert_inputs(ss: &mut StateSpace, inputs: &[&str], units: Units) -> Result<()> {
-    let deg_per_rad = 180.0 / std::f64::consts::PI;
-    for &u in inputs {
-        ss.input_index(u)?;
-        let factor = match (ss.unit(u), units) {
-            ("" | "rad", Units::Deg) => 1.0 / deg_per_rad,
-            ("deg", Units::Rad) => deg_per_rad,
-            ("" | "rad", Units::Rad) | ("deg", Units::Deg) => continue,
-            (other, _) => {
-                bail!("input {u} has unit {other:?}; --units applies to angle inputs (rad or deg)")
-            }
-        };
-        let name = if units == Units::Deg { "deg" } else { "rad" };
-        ss.scale_input(u, factor, name)?;
+impl From<Units> for AngleUnit {
+    fn from(u: Units) -> Self {
+        match u {
+            Units::Deg => AngleUnit::Deg,
+            Units::Rad => AngleUnit::Rad,
+        }
     }
-    Ok(())
 }
 
 fn measures(c: &Combination) -> Option<(f64, f64)> {
@@ -78,7 +64,7 @@ fn measures(c: &Combination) -> Option<(f64, f64)> {
 /// # Errors
 /// Model loading, names, units, and a non-Hurwitz A for a single combination.
 pub fn run(args: &Args) -> Result<()> {
-    let mut ss = crate::published::load_model(&args.model, &args.published)?;
+    let mut ss = haltere::published::load_model(&args.model, &args.published.load()?)?;
     let inputs: Vec<&str> = args.inputs.iter().map(String::as_str).collect();
     let states: Vec<&str> = if args.states.is_empty() {
         ss.states.iter().map(String::as_str).collect()
@@ -87,19 +73,18 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let states: Vec<String> = states.iter().map(|s| s.to_string()).collect();
     let states: Vec<&str> = states.iter().map(String::as_str).collect();
-    convert_inputs(&mut ss, &inputs, args.units)?;
-    let units = if args.units == Units::Deg {
-        "deg"
-    } else {
-        "rad"
-    };
+    convert_inputs(&mut ss, &inputs, args.units.into())?;
+    let units = AngleUnit::from(args.units).name();
     let mut text = String::new();
     if args.all_combinations {
         let combos = rank_combinations(&ss, &states, &inputs)?;
         if args.out.json {
-            let list: Vec<Value> = combos.iter().map(combination_json).collect();
-            let v = json!({ "states": states, "input_units": units, "combinations": list });
-            text = serde_json::to_string_pretty(&v)? + "\n";
+            let ranking = ReachRanking {
+                states: states.iter().map(|s| s.to_string()).collect(),
+                input_units: args.units.into(),
+                combinations: combos.iter().map(Into::into).collect(),
+            };
+            text = haltere::to_json_pretty(&ranking)? + "\n";
         } else {
             let _ = writeln!(
                 text,
@@ -146,12 +131,14 @@ pub fn run(args: &Args) -> Result<()> {
             );
         };
         if args.out.json {
-            let mut v = combination_json(&c);
-            v["states"] = json!(states);
-            v["input_units"] = json!(units);
-            v["sqrt_gramian"] = json!(r.sqrt_gramian);
-            v["ellipsoid_axes"] = json!(r.axes);
-            text = serde_json::to_string_pretty(&v)? + "\n";
+            let reach = Reach {
+                combination: (&c).into(),
+                states: states.iter().map(|s| s.to_string()).collect(),
+                input_units: args.units.into(),
+                sqrt_gramian: r.sqrt_gramian.clone(),
+                ellipsoid_axes: r.axes.clone(),
+            };
+            text = haltere::to_json_pretty(&reach)? + "\n";
         } else {
             let _ = writeln!(
                 text,

@@ -1,16 +1,15 @@
 //! `haltere reproduce -o out/`: every study, one report (index.html with inline SVG figures,
 //! the figures beside it, results.json), and a summary table in the terminal.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use haltere_report::html::fmt_num;
-use haltere_report::{Results, Status};
-use rayon::prelude::*;
+use anyhow::{Result, bail};
+use haltere::report::html::fmt_num;
+use haltere::report::{Results, Status};
+use haltere::studies::{EMBEDDED, StudyFile, run_all, write_report};
 
-use crate::output::{out, outln, write_new_file};
-use crate::studies::{EMBEDDED, StudyFile};
+use crate::output::{out, outln};
 
 /// Arguments of `haltere reproduce`.
 #[derive(clap::Args, Debug)]
@@ -26,33 +25,7 @@ pub struct Args {
     only: Vec<String>,
     /// Which published numbers to compare against.
     #[command(flatten)]
-    published: crate::published::Source,
-}
-
-/// Writes index.html, results.json and every figure into `dir`.
-///
-/// # Errors
-/// An existing folder without `force`; write failures.
-pub fn write_report(dir: &Path, results: &Results, force: bool) -> Result<()> {
-    if dir.exists() && !force {
-        bail!(
-            "{} already exists; pass --force to write into it",
-            dir.display()
-        );
-    }
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for st in &results.studies {
-        for f in &st.figures {
-            write_new_file(&dir.join(&f.file), &f.svg, true)?;
-        }
-    }
-    write_new_file(&dir.join("results.json"), &results.to_json_string(), true)?;
-    write_new_file(
-        &dir.join("index.html"),
-        &haltere_report::html::render(results),
-        true,
-    )?;
-    Ok(())
+    published: crate::PublishedArgs,
 }
 
 /// The comparison table: every published number (and pole set) with ours and the status.
@@ -127,33 +100,22 @@ pub fn run(args: &Args) -> Result<()> {
         .map(|n| StudyFile::load(n))
         .collect::<Result<_>>()?;
     let published = args.published.load()?;
-    let (path, doc) = (&published.source, &published.doc);
     eprintln!(
-        "running {} studies against the published numbers ({path})",
-        studies.len()
+        "running {} studies against the published numbers ({})",
+        studies.len(),
+        published.source
     );
-    let results: Vec<_> = studies
-        .par_iter()
-        .map(|s| {
-            let t = Instant::now();
-            let r = s.run(doc);
-            let status = match &r.error {
-                None => "ok".to_string(),
-                Some(e) => format!("FAILED: {e}"),
-            };
-            eprintln!(
-                "  {:<26} {:>6.2} s  {status}",
-                s.name,
-                t.elapsed().as_secs_f64()
-            );
-            r
-        })
-        .collect();
-    let results = Results::new(env!("CARGO_PKG_VERSION"), path, results);
+    let results = run_all(&studies, &published, &|s, r, seconds| {
+        let status = match &r.error {
+            None => "ok".to_string(),
+            Some(e) => format!("FAILED: {e}"),
+        };
+        eprintln!("  {:<26} {seconds:>6.2} s  {status}", s.name);
+    });
     write_report(&args.output, &results, args.force)?;
     print!("{}", comparison_table(&results));
     println!();
-    print!("{}", haltere_report::terminal_summary(&results));
+    print!("{}", haltere::report::terminal_summary(&results));
     println!(
         "report: {} ({:.1} s)",
         args.output.join("index.html").display(),

@@ -7,17 +7,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use haltere_flight::average::Averager;
-use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
-use haltere_flight::hold::{HoldBandwidths, HoldController};
-use haltere_flight::input::InputFile;
-use haltere_flight::linearize::{jacobians, trim_json};
-use haltere_flight::sim::from_vec;
-use haltere_flight::sim::{
-    DEFAULT_STEPS_PER_WINGBEAT, Limits, RunSpec, SimError, SimSettings, Simulator,
-};
+use haltere::flight::haltere::HaltereAxes;
+use haltere::flight::input::InputFile;
+use haltere::flight::sim::DEFAULT_STEPS_PER_WINGBEAT;
+use haltere::pipeline::simulate::{SimulateRequest, simulate};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use nalgebra::Vector3;
 
 use super::flight_args::FlightArgs;
 use crate::output::write_new_file;
@@ -98,56 +92,34 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     let vehicle = args.flight.vehicle()?;
-    let avg = Averager::new(&vehicle, args.flight.settings())?;
-    let trim = args.flight.trim(&avg)?;
-    let (input_file, input_text) = match &args.input {
+    let input = match &args.input {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            (
-                InputFile::from_toml_str(&text, &p.display().to_string())?,
-                Some(text),
-            )
+            let file = InputFile::from_toml_str(&text, &p.display().to_string())?;
+            Some((file, p.clone(), text))
         }
-        None => (InputFile::default(), None),
+        None => None,
     };
-    let base_dir = args
-        .input
-        .as_ref()
-        .and_then(|p| p.parent())
-        .unwrap_or(Path::new("."));
-    let excitations = input_file.excitations(base_dir)?;
-    let settings = SimSettings {
+    let request = SimulateRequest {
+        average: args.flight.settings(),
+        trim: Some(args.flight.trim_request(&vehicle)),
+        input_dir: args
+            .input
+            .as_ref()
+            .and_then(|p| p.parent())
+            .unwrap_or(Path::new("."))
+            .to_path_buf(),
+        input: input.as_ref().map(|(f, _, _)| f.clone()),
+        input_source: input.map(|(_, p, t)| (p, t)),
+        haltere: (args.haltere == Switch::On)
+            .then(|| axes(&args.haltere_axes))
+            .transpose()?,
+        hold: args.hold == Switch::On,
+        duration_s: args.duration,
         steps_per_wingbeat: args.steps_per_wingbeat,
-        blade_elements: args.flight.blade_elements,
-        aero: args.flight.settings().aero,
         record_every: args.record_every,
-        limits: Limits {
-            advance_ratio: (trim.speed_m_s == 0.0).then_some(0.1),
-            ..Default::default()
-        },
-        ..Default::default()
     };
-    let sim = Simulator::new(&vehicle, settings)?;
-    let v_trim = Vector3::new(trim.velocity_m_s[0], 0.0, trim.velocity_m_s[2]);
-    let x_trim = crate::studies::trim_state(&trim);
-    let start = sim.mean_matched_start(&x_trim, &trim.inputs);
-    let haltere_axes = axes(&args.haltere_axes)?;
-    let haltere = (args.haltere == Switch::On)
-        .then(|| HaltereFeedback::new(&vehicle.spec.haltere, haltere_axes));
-    let hold = if args.hold == Switch::On {
-        let jac = jacobians(&avg, &trim)?;
-        Some(HoldController::design(
-            &vehicle,
-            &trim,
-            &jac,
-            HoldBandwidths::default(),
-            &start,
-        ))
-    } else {
-        None
-    };
-    let hold_json = serde_json::to_value(&hold)?;
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -166,74 +138,28 @@ pub fn run(args: &Args) -> Result<()> {
     );
     let began = Instant::now();
     let mut shown = false;
-    let result = sim.run(
-        RunSpec {
-            initial: from_vec(&start),
-            base_inputs: trim.inputs,
-            trim_velocity_m_s: v_trim,
-            excitations: &excitations,
-            haltere,
-            hold,
-            duration_s: args.duration,
-        },
-        |t| {
-            if !shown && began.elapsed().as_secs_f64() > 1.0 {
-                bar.set_draw_target(ProgressDrawTarget::stderr());
-                shown = true;
-            }
-            bar.set_position((t * 1000.0) as u64);
-            !stop.load(Ordering::SeqCst)
-        },
-    );
-    bar.finish_and_clear();
-    let wall = began.elapsed().as_secs_f64();
-    let (record, stop_reason, failure) = match result {
-        Ok(r) if r.complete => (r, "completed".to_string(), None),
-        Ok(r) => (r, "interrupted (Ctrl-C)".to_string(), None),
-        Err(SimError::Diverged(d)) => {
-            let msg = SimError::Diverged(d.clone()).to_string();
-            (d.record, format!("diverged: {msg}"), Some(msg))
+    let run = simulate(&vehicle, &request, |t| {
+        if !shown && began.elapsed().as_secs_f64() > 1.0 {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+            shown = true;
         }
-        Err(e) => return Err(e.into()),
-    };
-    let meta = serde_json::json!({
-        "vehicle": vehicle.name(),
-        "vehicle_source": vehicle.source,
-        "vehicle_file": vehicle.spec,
-        "trim": trim_json(&trim),
-        "input_file": args.input.as_ref().map(|p| p.display().to_string()),
-        "input_text": input_text,
-        "inputs": input_file,
-        "integrator": "classical Runge-Kutta 4, fixed step locked to the wingbeat",
-        "steps_per_wingbeat": settings.steps_per_wingbeat,
-        "blade_elements": settings.blade_elements,
-        "aero": settings.aero,
-        "limits": settings.limits,
-        "record_every": settings.record_every,
-        "start": "trim state shifted so that the first stroke's mean is the trim",
-        "haltere": if args.haltere == Switch::On {
-            serde_json::json!({"axes": haltere_axes, "spec": vehicle.spec.haltere})
-        } else {
-            serde_json::Value::Null
-        },
-        "hold": hold_json,
-        "seed": serde_json::Value::Null,
-        "seed_note": "no random inputs: the run is deterministic",
-        "version": env!("CARGO_PKG_VERSION"),
-        "duration_s": args.duration,
-        "wingbeats": record.strokes.len(),
-        "simulated_s": record.t_s.last().copied().unwrap_or(0.0),
-        "wall_time_s": wall,
-        "complete": record.complete,
-        "stop": stop_reason,
-        "columns": record.csv_headers(),
-    });
+        bar.set_position((t * 1000.0) as u64);
+        !stop.load(Ordering::SeqCst)
+    })?;
+    bar.finish_and_clear();
+    let mut description = run.description;
+    if description.stop == "interrupted" {
+        description.stop = "interrupted (Ctrl-C)".into();
+    }
+    let (record, failure, wall, stop_reason) = (
+        run.record,
+        run.divergence,
+        description.wall_time_s,
+        description.stop.clone(),
+    );
+    let meta = &description;
     write_new_file(&args.output, &record.to_csv(), args.force)?;
-    write_new_file(
-        &json_path,
-        &serde_json::to_string_pretty(&meta)?,
-        args.force,
-    )?;
+    write_new_file(&json_path, &haltere::to_json_pretty(meta)?, args.force)?;
     if let Some(p) = &args.strokes {
         write_new_file(p, &record.strokes_csv(), args.force)?;
     }

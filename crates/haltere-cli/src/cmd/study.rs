@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::studies::StudyFile;
+use haltere::studies::{StudyFile, write_report};
 
 /// Arguments of `haltere study`.
 #[derive(clap::Args, Debug)]
@@ -23,7 +23,7 @@ pub struct Args {
     json: bool,
     /// Which published numbers to compare against.
     #[command(flatten)]
-    published: crate::published::Source,
+    published: crate::PublishedArgs,
 }
 
 /// Runs `haltere study`.
@@ -32,15 +32,15 @@ pub fn run(args: &Args) -> Result<()> {
     let published = args.published.load()?;
     let result = study.run(&published.doc);
     let results =
-        haltere_report::Results::new(env!("CARGO_PKG_VERSION"), &published.source, vec![result]);
+        haltere::report::Results::new(env!("CARGO_PKG_VERSION"), &published.source, vec![result]);
     if let Some(dir) = &args.output {
-        super::reproduce::write_report(dir, &results, args.force)?;
+        write_report(dir, &results, args.force)?;
     }
     if args.json {
         print!("{}", results.to_json_string());
     } else {
         print!("{}", super::reproduce::comparison_table(&results));
-        print!("{}", haltere_report::terminal_summary(&results));
+        print!("{}", haltere::report::terminal_summary(&results));
     }
     if results.summary.studies_failed > 0 {
         anyhow::bail!("study {} failed", study.name);

@@ -1,8 +1,7 @@
 //! `haltere trim`: the trimmed inputs, attitude and residuals of a vehicle.
 
 use anyhow::Result;
-use haltere_flight::average::Averager;
-use haltere_flight::linearize::trim_json;
+use haltere::flight::average::Averager;
 
 use super::flight_args::FlightArgs;
 use crate::output::outln;
@@ -24,10 +23,11 @@ pub fn run(args: &Args) -> Result<()> {
     let avg = Averager::new(&vehicle, args.flight.settings())?;
     let trim = args.flight.trim(&avg)?;
     if args.json {
-        let mut obj = trim_json(&trim);
-        obj["vehicle"] = vehicle.name().into();
-        obj["iterations"] = trim.iterations.into();
-        outln!(o, "{}", serde_json::to_string_pretty(&obj)?);
+        outln!(
+            o,
+            "{}",
+            haltere::to_json_pretty(&haltere::json::trim(&vehicle, &trim))?
+        );
         return crate::output::print(&o);
     }
     let cond = if trim.speed_m_s == 0.0 {

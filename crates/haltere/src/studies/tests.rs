@@ -18,10 +18,7 @@ fn short(name: &str) -> StudyFile {
 }
 
 fn doc() -> toml::Table {
-    crate::published::Source::default()
-        .load()
-        .expect("the embedded published.toml parses")
-        .doc
+    crate::published::Published::embedded().doc
 }
 
 fn run(name: &str) -> haltere_report::StudyResult {
@@ -400,7 +397,10 @@ fn a_short_per_speed_table_is_an_error_naming_the_key() {
         .expect("[forward_lateral]");
     let speeds = sec["speeds"].as_array().expect("speeds").len();
     assert!(speeds >= 2, "the table holds several speeds");
-    sec.insert("yaw_damping_Nr".into(), toml::Value::Array(vec![(-1.0).into()]));
+    sec.insert(
+        "yaw_damping_Nr".into(),
+        toml::Value::Array(vec![(-1.0).into()]),
+    );
     let mut s = short("ch8-forward");
     s.parameters.speeds_m_s = vec![0.0];
     let r = s.run(&d);

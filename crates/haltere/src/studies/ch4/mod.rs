@@ -2,6 +2,8 @@
 //! against Table 4.2, the closed-form roll control derivative (eq 4.5), and the poles of
 //! the published lateral models against the printed poles (eq 4.16).
 
+mod ident;
+
 use anyhow::Result;
 use haltere_flight::Vehicle;
 use haltere_flight::analytic::hover_derivatives;
@@ -12,53 +14,10 @@ use haltere_report::plot::Mark;
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 use num_complex::Complex64;
 
-use super::Params;
-use super::ch3::cr_entry;
-use super::common::{eig, entry, model, num, pole_map, pole_series, poles, settings};
-
-/// Table 4.2 (and 6.1) entries as `(name, row, column)` of the (v, p, phi, r) model.
-pub const TABLE_4_2: [(&str, &str, &str); 6] = [
-    ("Yv", "v", "v"),
-    ("Lv", "p", "v"),
-    ("Lp", "p", "p"),
-    ("Nr", "r", "r"),
-    ("L_Phi_d", "p", "Phi_d"),
-    ("N_beta_d", "r", "beta_d"),
-];
-
-/// Compares our lateral model with a Table 4.2 / 6.1 style table.
-pub fn compare_lateral(
-    doc: &toml::Table,
-    sec: &str,
-    table: &str,
-    source: &str,
-    group: &str,
-    ours: &haltere_lti::StateSpace,
-    r: &mut StudyResult,
-) -> Result<()> {
-    for (name, row, col) in TABLE_4_2 {
-        let (theirs, cr) = cr_entry(doc, sec, table, name)?;
-        r.compare(
-            Comparison::new(
-                format!("{group}/{name}"),
-                source,
-                if ours.state_index(col).is_ok() {
-                    "A entry (SI)"
-                } else {
-                    "B entry (SI, rad)"
-                },
-                entry(ours, row, col)?,
-                theirs,
-                Tolerance::CramerRao { std_percent: cr },
-            )
-            .because(
-                "quasi-steady stroke-averaged bare-airframe derivative against one identified with \
-                 the haltere loop closed",
-            ),
-        );
-    }
-    Ok(())
-}
+use crate::published::{model, num, poles};
+use crate::studies::Params;
+use crate::studies::common::{pole_map, pole_series, settings};
+use crate::studies::lateral::compare_lateral;
 
 /// Runs the study.
 pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
@@ -66,10 +25,11 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let avg = Averager::new(&v, settings(p))?;
     let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
     let (lat, _) = linearize(&avg, &t, StateSet::Lateral)?;
-    let lat = super::common::dissertation_convention(
+    let lat = crate::studies::convention::dissertation_convention(
         lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
     )?;
-    r.notes.push(super::common::BETA_CONVENTION.into());
+    r.notes
+        .push(crate::studies::convention::BETA_CONVENTION.into());
     let sec = "hover_lateral_haltere_on";
     compare_lateral(doc, sec, "table_4_2", "Table 4.2", "lateral", &lat, r)?;
 
@@ -93,7 +53,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     // Published models against printed poles: the decoupled yaw and roll models (eq 4.13,
     // 4.14) against eq 4.16 (printed to 0.1 on |lambda| >= 23: 1 %).
     let roll = model(doc, &format!("{sec}.roll"))?;
-    let mut decoupled = eig(&roll)?;
+    let mut decoupled = roll.poles()?;
     decoupled.push(Complex64::new(num(doc, sec, "yaw_N_r")?, 0.0));
     let printed = poles(doc, sec, "decoupled_poles")?;
     r.compare_poles(
@@ -106,7 +66,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         )
         .because("several published signs were inferred from these poles (published.toml signs_inferred)"),
     );
-    let coupled = eig(&model(doc, sec)?)?;
+    let coupled = model(doc, sec)?.poles()?;
     r.compare_poles(
         PoleComparison::new(
             "poles/published_coupled_vs_decoupled",
@@ -117,7 +77,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         )
         .because("the coupled model's cross terms move the poles a little"),
     );
-    let ours = eig(&lat)?;
+    let ours = lat.poles()?;
     r.compare_poles(
         PoleComparison::new(
             "poles/ours_bare_vs_published",
@@ -143,6 +103,6 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             ],
         )?,
     );
-    super::ch4id::run(p, doc, r, &v, &avg, &t)?;
+    crate::studies::ch4::ident::run(p, doc, r, &v, &avg, &t)?;
     Ok(())
 }

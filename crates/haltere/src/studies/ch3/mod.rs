@@ -3,6 +3,8 @@
 //! (eq 6.3, `A_on = A - B K`), pole maps with Monte Carlo clouds of the published model
 //! (Table 3.5 Cramer-Rao deviations) and the handling-qualities table (Table 3.3).
 
+mod ident;
+
 use anyhow::Result;
 use haltere_flight::Vehicle;
 use haltere_flight::analytic::hover_derivatives;
@@ -10,13 +12,15 @@ use haltere_flight::average::Averager;
 use haltere_flight::linearize::{StateSet, linearize};
 use haltere_flight::trim::{TrimRequest, trim};
 use haltere_lti::StateSpace;
-use haltere_lti::feedback::{close_loop, gain_matrix};
 use haltere_lti::uncertainty::{Matrix, Parameter, pole_spread};
 use haltere_report::plot::{Mark, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
-use super::Params;
-use super::common::{eig, entry, model, num, pole_map, pole_series, settings, strings, value};
+use crate::derivatives::haltere_on;
+use crate::published::cr_entry;
+use crate::published::{model, num, strings, value};
+use crate::studies::Params;
+use crate::studies::common::{pole_map, pole_series, settings};
 
 /// Samples per stroke for the closed-form kinematic averages (fine enough that their
 /// quadrature error, O(1/n^2), is far below the 1 % comparisons).
@@ -25,18 +29,6 @@ const ANALYTIC_SAMPLES: usize = 2048;
 /// Published closed forms are printed to 2-3 significant figures (0.5 %) and depend on
 /// the trimmed f0, Phi0 of a vehicle file the dissertation only partly states: 2 %.
 const ANALYTIC_REL: f64 = 0.02;
-
-/// Our male hover model closed with the static haltere gain (eq 6.3).
-pub fn haltere_on(v: &Vehicle, bare: &StateSpace) -> Result<StateSpace> {
-    let k = gain_matrix(
-        bare,
-        &[
-            ("phi_off", "q", v.spec.haltere.pitch_rate_to_stroke_offset),
-            ("beta", "q", v.spec.haltere.pitch_rate_to_stroke_plane),
-        ],
-    )?;
-    Ok(close_loop(bare, &k)?)
-}
 
 /// Table 3.5's entries as `(name, row, column)` of the (u, w, q, theta) model.
 pub const TABLE_3_5: [(&str, &str, &str); 9] = [
@@ -50,15 +42,6 @@ pub const TABLE_3_5: [(&str, &str, &str); 9] = [
     ("M_phioff", "q", "phi_off"),
     ("M_beta", "q", "beta"),
 ];
-
-/// `(value, Cramer-Rao %)` of a Table 3.5 / 4.2 / 6.1 style entry.
-pub fn cr_entry(doc: &toml::Table, sec: &str, table: &str, name: &str) -> Result<(f64, f64)> {
-    let v = super::common::nums(doc, sec, &format!("{table}.{name}"))?;
-    match v.as_slice() {
-        [x, cr, ..] => Ok((*x, *cr)),
-        _ => anyhow::bail!("[{sec}] {table}.{name} needs [value, CR %, ...]"),
-    }
-}
 
 /// Runs the study.
 pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
@@ -136,13 +119,14 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let (lin, jac) = linearize(&avg, &t, StateSet::Longitudinal)?;
     let bare = lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?;
     let on_haltere_sense = haltere_on(&v, &bare)?;
-    let on = super::common::dissertation_convention(on_haltere_sense.clone())?;
-    let bare = super::common::dissertation_convention(bare)?;
-    r.notes.push(super::common::BETA_CONVENTION.into());
+    let on = crate::studies::convention::dissertation_convention(on_haltere_sense.clone())?;
+    let bare = crate::studies::convention::dissertation_convention(bare)?;
+    r.notes
+        .push(crate::studies::convention::BETA_CONVENTION.into());
     let sec = "hover_longitudinal_haltere_on";
     for (name, row, col) in TABLE_3_5 {
         let (theirs, cr) = cr_entry(doc, sec, "table_3_5", name)?;
-        let ours = entry(&on, row, col)?;
+        let ours = on.entry(row, col)?;
         let mut c = Comparison::new(
             format!("haltere_on/{name}"),
             "Table 3.5",
@@ -169,14 +153,14 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             ),
         };
         r.compare(c);
-        r.number(&format!("bare/{name}"), entry(&bare, row, col)?);
+        r.number(&format!("bare/{name}"), bare.entry(row, col)?);
     }
     r.compare(
         Comparison::new(
             "heave/Z_w",
             "Table 3.4",
             "1/s",
-            entry(&on, "w", "w")?,
+            on.entry("w", "w")?,
             num(doc, "hover_heave", "identified_Z_w")?,
             Tolerance::rel(0.10),
         )
@@ -185,8 +169,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
 
     // Poles: published matrices against printed poles; ours bare and haltere-on.
     let published = model(doc, sec)?;
-    let printed = super::common::poles(doc, sec, "eigenvalues")?;
-    let pub_ev = eig(&published)?;
+    let printed = crate::published::poles(doc, sec, "eigenvalues")?;
+    let pub_ev = published.poles()?;
     // Printed to 2 decimals on |lambda| >= 4.6: 0.5 % covers the rounding of A and poles.
     r.compare_poles(PoleComparison::new(
         "poles/published_matrix_vs_printed",
@@ -195,8 +179,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         &printed,
         0.005,
     ));
-    let bare_ev = eig(&bare)?;
-    let on_ev = eig(&on)?;
+    let bare_ev = bare.poles()?;
+    let on_ev = on.poles()?;
     r.compare_poles(
         PoleComparison::new("poles/haltere_on", "eq 3.32", &on_ev, &printed, 0.10).because(
             "our haltere-on model is the quasi-steady bare airframe with the static gain of eq 6.3, \
@@ -248,11 +232,11 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
 
     handling_qualities(doc, &on, &published, r)?;
 
-    super::ch3id::run(
+    crate::studies::ch3::ident::run(
         p,
         doc,
         r,
-        &super::ch3id::Context3 {
+        &crate::studies::ch3::ident::Context3 {
             vehicle: &v,
             trim: &t,
             jac: &jac,
@@ -278,7 +262,7 @@ fn handling_qualities(
     // input (see the CLI test reversed_inputs_match_table_3_3_phase_margins).
     let reversed = |ss: &StateSpace, input: &str, primary: &str| -> Result<StateSpace> {
         let mut m = ss.clone();
-        if entry(ss, primary, input)? < 0.0 {
+        if ss.entry(primary, input)? < 0.0 {
             let unit = m.unit(input).to_string();
             m.scale_input(input, -1.0, &unit)?;
         }

@@ -9,13 +9,14 @@ use haltere_flight::Vehicle;
 use haltere_flight::aero::BodyMotion;
 use haltere_flight::average::Averager;
 use haltere_flight::kinematics::Input;
-use haltere_lti::StateSpace;
 use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 use nalgebra::Vector3;
 
-use super::Params;
-use super::common::{eig, num, nums, pole_map, pole_series, settings, strings};
+use crate::published::{num, nums, strings};
+use crate::studies::Params;
+use crate::studies::common::derivative_model;
+use crate::studies::common::{pole_map, pole_series, settings};
 
 /// Half-widths of the perturbation sweeps: 0.1 m/s in u and w (a tenth of the hover
 /// induced velocity scale, sqrt(m g / (2 rho A_disk)) ~ 1 m/s) and 10 rad/s in q (a wing-tip
@@ -24,7 +25,7 @@ const HALF_WIDTH: [f64; 3] = [0.1, 0.1, 10.0];
 
 /// `(X/m, Z/m, M/I_yy)` of the averaged loads at a perturbation.
 fn loads(
-    avg: &Averager<'_>,
+    avg: &Averager,
     v: &Vehicle,
     inputs: &haltere_flight::kinematics::Inputs,
     which: usize,
@@ -59,35 +60,6 @@ pub fn regression_slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
     sxy / sxx
-}
-
-/// The longitudinal A from Table 5.1 style derivatives named `Xu, Zu, ..., Mq` (gravity
-/// in `X_theta`, hover, theta0 = 0).
-///
-/// # Errors
-/// A derivative missing from `names`.
-pub fn derivative_model(names: &[String], d: &[f64], g: f64) -> Result<StateSpace> {
-    let get = |k: String| -> Result<f64> {
-        names
-            .iter()
-            .position(|n| *n == k)
-            .and_then(|i| d.get(i).copied())
-            .ok_or_else(|| anyhow::anyhow!("derivative {k} missing"))
-    };
-    let mut a = faer::Mat::zeros(4, 4);
-    for (i, load) in ["X", "Z", "M"].iter().enumerate() {
-        for (j, var) in ["u", "w", "q"].iter().enumerate() {
-            a[(i, j)] = get(format!("{load}{var}"))?;
-        }
-    }
-    a[(0, 3)] = -g;
-    a[(3, 2)] = 1.0;
-    Ok(StateSpace::new(
-        a,
-        faer::Mat::zeros(4, 0),
-        ["u", "w", "q", "theta"].map(String::from).to_vec(),
-        vec![],
-    )?)
 }
 
 /// Runs the study.
@@ -213,9 +185,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         );
     }
     let g = v.gravity();
-    let ours_ev = eig(&derivative_model(&names, &fd, g)?)?;
-    let qs_ev = eig(&derivative_model(&names, &qs, g)?)?;
-    let cfd_ev = eig(&derivative_model(&names, &cfd, g)?)?;
+    let ours_ev = derivative_model(&names, &fd, g)?.poles()?;
+    let qs_ev = derivative_model(&names, &qs, g)?.poles()?;
+    let cfd_ev = derivative_model(&names, &cfd, g)?.poles()?;
     r.compare_poles(
         PoleComparison::new(
             "poles/ours_vs_quasi_steady",

@@ -1,24 +1,20 @@
 //! The studies that reproduce the dissertation, chapter by chapter.
 //!
-//! A study is a TOML file in `studies/` (embedded in the binary by name; any other path
-//! works too): `name`, `title`, `chapter`, `kind` and `[parameters]`. The kind selects the
-//! code that runs it; identification-based kinds (Ch 3-4, 8 sweeps) are added as new kinds
-//! when the identification crate lands, and until then each study lists the published
-//! numbers it cannot reproduce yet, with the reason.
+//! A study is a TOML file in `studies/` (embedded by name; any other path works too): `name`,
+//! `title`, `chapter`, `kind` and `[parameters]`. The kind selects the chapter module that
+//! runs it. Chapter modules import only the shared study modules ([`common`],
+//! [`convention`], [`lateral`]), the published numbers ([`crate::published`]) and the
+//! pipelines ([`crate::pipeline`]), never another chapter.
 
 mod ch3;
-mod ch3id;
 mod ch4;
-mod ch4id;
 mod ch5;
 mod ch6;
 mod ch7;
 mod ch8;
-mod ch8id;
-mod common;
-mod ident;
-
-pub use ident::trim_state;
+pub mod common;
+pub mod convention;
+pub mod lateral;
 
 use anyhow::{Context, Result, bail};
 use haltere_report::StudyResult;
@@ -184,6 +180,57 @@ impl StudyFile {
             Kind::Forward => ch8::run(p, published, r),
         }
     }
+}
+
+/// Runs every study against `published`, in parallel, calling `done` with each study's
+/// result and wall time as it finishes; the results keep the order of `studies`.
+pub fn run_all(
+    studies: &[StudyFile],
+    published: &crate::published::Published,
+    done: &(dyn Fn(&StudyFile, &StudyResult, f64) + Sync),
+) -> haltere_report::Results {
+    use rayon::prelude::*;
+    let results: Vec<StudyResult> = studies
+        .par_iter()
+        .map(|s| {
+            let t = std::time::Instant::now();
+            let r = s.run(&published.doc);
+            done(s, &r, t.elapsed().as_secs_f64());
+            r
+        })
+        .collect();
+    haltere_report::Results::new(env!("CARGO_PKG_VERSION"), &published.source, results)
+}
+
+/// Writes index.html, results.json and every figure into `dir` (created).
+///
+/// # Errors
+/// An existing folder without `force`; write failures.
+pub fn write_report(
+    dir: &std::path::Path,
+    results: &haltere_report::Results,
+    force: bool,
+) -> Result<()> {
+    use crate::io::write_new_file;
+    if dir.exists() && !force {
+        bail!(
+            "{} already exists; pass --force to write into it",
+            dir.display()
+        );
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for st in &results.studies {
+        for f in &st.figures {
+            write_new_file(&dir.join(&f.file), &f.svg, true)?;
+        }
+    }
+    write_new_file(&dir.join("results.json"), &results.to_json_string(), true)?;
+    write_new_file(
+        &dir.join("index.html"),
+        &haltere_report::html::render(results),
+        true,
+    )?;
+    Ok(())
 }
 
 /// Runs `f`, turning a panic inside it into an error, so that one study's internal error

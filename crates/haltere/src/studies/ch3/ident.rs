@@ -17,13 +17,17 @@ use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 use rayon::prelude::*;
 
-use super::Params;
-use super::ch3::{TABLE_3_5, cr_entry};
-use super::common::{eig, num, pole_map, pole_series, poles};
-use super::ident::{
-    Flight, Identified, SETTLE_S, bode, fly_sweeps, identify, input_col, pole_cloud, record_bounds,
-    series_inputs, settings, structure,
+use crate::pipeline::identify::{
+    Identified, bode, identify, input_col, pole_cloud, series_inputs, settings, structure,
 };
+use crate::pipeline::sweeps::{Flight, SETTLE_S, fly_sweeps};
+use crate::published::cr_entry;
+use crate::published::{num, poles};
+use crate::studies::Params;
+use crate::studies::ch3::TABLE_3_5;
+use crate::studies::common::record_bounds;
+use crate::studies::common::{pole_map, pole_series};
+use crate::studies::convention::dissertation_sign;
 
 /// Sweep amplitudes (channel units: Hz, rad), chosen so that the largest response of our
 /// haltere-on model over the band stays small: |w| < 0.06 m/s (Z_Phi / Z_w ~ 2.7 m/s/rad,
@@ -63,16 +67,6 @@ fn ident_entry(ss: &StateSpace, row: &str, col: &str) -> Result<f64> {
         Ok(j) => ss.a[(i, j)],
         Err(_) => ss.b[(i, input_col(ss, col)?)],
     })
-}
-
-/// +1, or -1 for stroke-plane columns, whose sense the dissertation reverses (see
-/// `common::BETA_CONVENTION`).
-pub fn dissertation_sign(col: &str) -> f64 {
-    if col == "beta" || col == "beta_d" {
-        -1.0
-    } else {
-        1.0
-    }
 }
 
 /// Why an identified Table 3.5 entry of ours differs from the published one.
@@ -117,7 +111,10 @@ pub struct Context3<'a> {
 /// Bad published entries. A divergence or failed fit of one model is reported in the study
 /// (not-reproduced comparisons with the reason), not returned.
 pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>) -> Result<()> {
-    let bare_ev = eig(&cx.lin.subsystem(&["u", "w", "q", "theta"], &["Phi"])?)?;
+    let bare_ev = cx
+        .lin
+        .subsystem(&["u", "w", "q", "theta"], &["Phi"])?
+        .poles()?;
     let unstable = bare_ev.iter().any(|z| z.re > 0.0);
     let flight = Flight {
         vehicle: cx.vehicle,
@@ -235,7 +232,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
             &format!("identified/{which}/cost/average"),
             id.fit.average_cost,
         );
-        let super::ident::PoleCloud {
+        let crate::pipeline::identify::PoleCloud {
             nominal,
             cloud,
             fraction_kept: kept,
@@ -320,7 +317,7 @@ fn heave(
     r: &mut StudyResult,
     cx: &Context3<'_>,
     set: &haltere_sysid::identify::Settings,
-    flown: &super::ident::Sweeps,
+    flown: &crate::pipeline::sweeps::Sweeps,
 ) -> Result<()> {
     let sec = "hover_heave";
     let (_, cr_zw) = cr_entry(doc, "hover_longitudinal_haltere_on", "table_3_5", "Zw")?;

@@ -16,13 +16,13 @@ use haltere_report::plot::{Mark, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 use rayon::prelude::*;
 
-use super::Params;
-use super::ch3id::dissertation_sign;
-use super::ch4id::report_model;
-use super::common::{num, nums, per_speed, pole_map, pole_series, poles};
-use super::ident::{
-    Flight, SETTLE_S, fly_sweeps, identify, pole_cloud, series_inputs, settings, structure,
-};
+use crate::pipeline::identify::{identify, pole_cloud, series_inputs, settings, structure};
+use crate::pipeline::sweeps::{Flight, SETTLE_S, fly_sweeps};
+use crate::published::{num, nums, per_speed, poles};
+use crate::studies::Params;
+use crate::studies::common::{pole_map, pole_series};
+use crate::studies::convention::dissertation_sign;
+use crate::studies::lateral::report_model;
 
 /// The stabilising controller of the forward-flight sweeps: the hold loops at higher
 /// bandwidths than in hover (the dissertation closes a stabilising controller, eq 8.1).
@@ -76,7 +76,7 @@ pub fn run(
     doc: &toml::Table,
     r: &mut StudyResult,
     v: &Vehicle,
-    avg: &Averager<'_>,
+    avg: &Averager,
     t: &Trim,
     table: &[(&str, &str, &str)],
 ) -> Result<()> {
@@ -197,7 +197,7 @@ fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) 
             let ratio = (|| {
                 let mut vu = v.clone();
                 vu.spec.kinematics.pitch_asymmetry_deg = ud;
-                let avg = Averager::new(&vu, super::common::settings(p))?;
+                let avg = Averager::new(&vu, crate::studies::common::settings(p))?;
                 let t = trim(&avg, &TrimRequest::for_vehicle(&vu, speed))?;
                 let jac = haltere_flight::linearize::jacobians(&avg, &t)?;
                 let flight = Flight {
@@ -319,7 +319,7 @@ fn lateral_over_speed(
     doc: &toml::Table,
     r: &mut StudyResult,
     v: &Vehicle,
-    avg: &Averager<'_>,
+    avg: &Averager,
 ) -> Result<()> {
     let lsec = "forward_lateral";
     let speeds = nums(doc, lsec, "speeds")?;
@@ -385,7 +385,7 @@ fn lateral_over_speed(
                         Ok(j) => lat.a[(lat.state_index(row)?, j)],
                         Err(_) => lat.b[(lat.state_index(row)?, lat.input_index(col)?)],
                     };
-                    super::ident::record_bounds(r, &ckey, par, sign * lin);
+                    crate::studies::common::record_bounds(r, &ckey, par, sign * lin);
                     r.compare(
                         Comparison::new(
                             &ckey,

@@ -13,8 +13,9 @@ use haltere_lti::control::{combination, rank_combinations};
 use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, StudyResult, Tolerance};
 
-use super::Params;
-use super::common::{model, num, settings, strings};
+use crate::published::{model, num, strings};
+use crate::studies::Params;
+use crate::studies::common::settings;
 
 const STATES: [&str; 3] = ["u", "q", "theta"];
 
@@ -55,7 +56,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         &["Phi", "beta", "phi_off", "u_d"],
     )?;
     let on = in_degrees(
-        super::ch3::haltere_on(&v, &bare)?,
+        crate::derivatives::haltere_on(&v, &bare)?,
         &["beta", "phi_off", "u_d"],
     )?;
     let published = in_degrees(

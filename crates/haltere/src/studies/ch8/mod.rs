@@ -2,6 +2,8 @@
 //! model against eq 8.1-8.2 and Table 8.1, and the roll and yaw damping and control
 //! derivatives at 0, 1 and 2 m/s against Tables 8.2-8.3.
 
+mod ident;
+
 use anyhow::Result;
 use haltere_flight::Vehicle;
 use haltere_flight::average::Averager;
@@ -11,10 +13,9 @@ use haltere_flight::trim::{TrimRequest, trim};
 use haltere_report::plot::{Mark, Plot, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 
-use super::Params;
-use super::common::{
-    eig, entry, model, num, nums, per_speed, pole_map, pole_series, poles, settings,
-};
+use crate::published::{model, num, nums, per_speed, poles};
+use crate::studies::Params;
+use crate::studies::common::{pole_map, pole_series, settings};
 
 /// Table 8.1's entries as `(name, row, column)`.
 const TABLE_8_1: [(&str, &str, &str); 15] = [
@@ -77,18 +78,19 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     }
 
     let (lon, _) = linearize(&avg, &t, StateSet::Longitudinal)?;
-    let lon = super::common::dissertation_convention(
+    let lon = crate::studies::convention::dissertation_convention(
         lon.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?,
     )?;
-    r.notes.push(super::common::BETA_CONVENTION.into());
+    r.notes
+        .push(crate::studies::convention::BETA_CONVENTION.into());
     for (name, row, col) in TABLE_8_1 {
         r.compare(
-            Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", entry(&lon, row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, Tolerance::rel(IDENTIFIED_REL))
+            Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", lon.entry(row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, Tolerance::rel(IDENTIFIED_REL))
                 .because("quasi-steady stroke-averaged derivative against one identified in closed loop from the within-stroke simulation"),
         );
     }
     let printed = poles(doc, sec, "poles")?;
-    let pub_ev = eig(&model(doc, sec)?)?;
+    let pub_ev = model(doc, sec)?.poles()?;
     // printed to 4 decimals: the matrix (3 significant figures) sets the tolerance, 1 %.
     r.compare_poles(
         PoleComparison::new(
@@ -100,7 +102,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         )
         .because("the published matrix is rounded to 3 figures and four signs were inferred"),
     );
-    let ours = eig(&lon)?;
+    let ours = lon.poles()?;
     r.compare_poles(
         PoleComparison::new("poles/ours_vs_published", "eq 8.2", &ours, &printed, 0.10)
             .because("quasi-steady bare airframe against the identified model"),
@@ -136,11 +138,12 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         .collect();
     for (i, s) in use_speeds {
         let ts = trim(&avg, &TrimRequest::for_vehicle(&v, s))?;
-        let lat =
-            super::common::dissertation_convention(linearize(&avg, &ts, StateSet::Lateral)?.0)?;
+        let lat = crate::studies::convention::dissertation_convention(
+            linearize(&avg, &ts, StateSet::Lateral)?.0,
+        )?;
         for (c, (key, row, col)) in cols.iter().enumerate() {
             let theirs = per_speed(doc, lsec, key, speeds.len(), i)?;
-            let ours = entry(&lat, row, col)?;
+            let ours = lat.entry(row, col)?;
             ours_by[c].push((s, ours));
             theirs_by[c].push((s, theirs));
             r.compare(
@@ -175,6 +178,6 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("drawing {key}: {e}"))?,
         );
     }
-    super::ch8id::run(p, doc, r, &v, &avg, &t, &TABLE_8_1)?;
+    crate::studies::ch8::ident::run(p, doc, r, &v, &avg, &t, &TABLE_8_1)?;
     Ok(())
 }

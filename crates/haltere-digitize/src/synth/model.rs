@@ -1,0 +1,392 @@
+//! The model insect: ellipsoid body parts, beta-planform wings, and their kinematics.
+
+use crate::DigitizeError;
+use crate::angles::{Side, WingAngles, rot_y, wrap_half_turn};
+use crate::curve_fit::Program;
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
+/// An ellipsoid with axes along the body axes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ellipsoid {
+    /// Centre in body axes (x forward along the long axis, y right, z down), m.
+    pub centre_body_m: [f64; 3],
+    /// Semi-axes along body x, y, z, m.
+    pub semi_axes_m: [f64; 3],
+}
+
+/// Morphology of a model insect.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelInsect {
+    /// Name.
+    pub name: String,
+    /// Head.
+    pub head: Ellipsoid,
+    /// Thorax.
+    pub thorax: Ellipsoid,
+    /// Abdomen.
+    pub abdomen: Ellipsoid,
+    /// Right wing hinge in body axes, m (left hinge mirrored in y).
+    pub hinge_body_m: [f64; 3],
+    /// Wing length R, m.
+    pub wing_length_m: f64,
+    /// Mean chord c = S / R, m.
+    pub mean_chord_m: f64,
+    /// Non-dimensional first moment of wing area r1hat (Ellington 1984).
+    pub r1_hat: f64,
+    /// Non-dimensional radius of gyration of wing area r2hat (Ellington 1984).
+    pub r2_hat: f64,
+    /// Optical thickness of the wing seen edge-on (costa and motion blur), m.
+    pub wing_thickness_m: f64,
+    /// Body angle chi: long axis pitched up from the stability x axis, rad.
+    pub body_angle_rad: f64,
+    /// Stroke-plane inclination beta from the stability x axis (eq 3.13), rad.
+    pub stroke_plane_rad: f64,
+}
+
+impl ModelInsect {
+    /// Male *Drosophila melanogaster* hovering: R = 2.12 mm (Faruque 2011, Table 3.4 /
+    /// MODEL.md sec 10), mean chord 0.7 mm (aspect ratio R/c ~ 3, typical of Drosophila),
+    /// r1hat = 0.49, r2hat = 0.55 (dipteran range in Ellington 1984, Table 1); body about
+    /// 2.4 mm long; beta0 = 0 (MODEL.md sec 10); body angle 45 deg (a representative hover
+    /// posture; the dissertation's chi is ambiguous, MODEL.md sec 1).
+    pub fn drosophila() -> Self {
+        Self::from_mm(
+            "drosophila-male",
+            [
+                ([0.95, 0.0, 0.0], [0.22, 0.32, 0.25]),
+                ([0.35, 0.0, 0.0], [0.45, 0.33, 0.36]),
+                ([-0.55, 0.0, 0.05], [0.65, 0.33, 0.33]),
+            ],
+            [0.45, 0.25, -0.22],
+            [2.12, 0.7, 0.02],
+            [45.0, 0.0],
+        )
+    }
+
+    /// Calliphorid blowfly in forward flight: wing length 9.5 mm and mean chord 3.0 mm
+    /// (representative of *Calliphora* with R ~ 9-10 mm), r1hat = 0.49, r2hat = 0.55
+    /// (Ellington 1984 dipteran range), body about 10 mm long, stroke plane 20 deg (the
+    /// dissertation's straight-and-level 19.5-21.4 deg, published.toml `[digitization]`),
+    /// body angle 30 deg.
+    pub fn calliphora() -> Self {
+        Self::from_mm(
+            "calliphora",
+            [
+                ([4.0, 0.0, 0.0], [1.0, 1.6, 1.3]),
+                ([1.4, 0.0, 0.0], [1.9, 1.6, 1.7]),
+                ([-2.5, 0.0, 0.2], [2.6, 1.7, 1.5]),
+            ],
+            [1.8, 1.1, -1.0],
+            [9.5, 3.0, 0.08],
+            [30.0, 20.0],
+        )
+    }
+
+    /// A model with r1hat = 0.49, r2hat = 0.55 from lengths in mm: (centre, semi-axes) of
+    /// head, thorax and abdomen; the right hinge; wing length, mean chord and wing
+    /// thickness; and angles in deg: body angle, stroke plane.
+    fn from_mm(
+        name: &str,
+        parts: [([f64; 3], [f64; 3]); 3],
+        hinge: [f64; 3],
+        [r, chord, thickness]: [f64; 3],
+        [body_deg, beta_deg]: [f64; 2],
+    ) -> Self {
+        let m = |v: [f64; 3]| v.map(|x| x * 1e-3);
+        let [head, thorax, abdomen] = parts.map(|(c, a)| Ellipsoid {
+            centre_body_m: m(c),
+            semi_axes_m: m(a),
+        });
+        Self {
+            name: name.into(),
+            head,
+            thorax,
+            abdomen,
+            hinge_body_m: m(hinge),
+            wing_length_m: r * 1e-3,
+            mean_chord_m: chord * 1e-3,
+            r1_hat: 0.49,
+            r2_hat: 0.55,
+            wing_thickness_m: thickness * 1e-3,
+            body_angle_rad: body_deg.to_radians(),
+            stroke_plane_rad: beta_deg.to_radians(),
+        }
+    }
+
+    /// This body shape carrying the wing planform `wing_length_m`, `area_m2` (mean chord
+    /// S / R), `r1_hat`, `r2_hat` (Ellington 1984), with the body, hinge and wing thickness
+    /// scaled by the ratio of wing lengths (geometric similarity), so the body keeps its
+    /// proportion to the wing that the segmentation settings of
+    /// [`crate::pipeline::DigitizeParams::for_model`] scale with. Errors name a value out of
+    /// range: lengths positive, 0 < r1_hat < 1, and r1_hat < r2_hat < sqrt(r1_hat) (the
+    /// chord is a beta distribution of mean r1_hat and variance r2_hat^2 - r1_hat^2, which
+    /// must lie between 0 and r1_hat (1 - r1_hat)).
+    pub fn with_planform(
+        &self,
+        name: &str,
+        wing_length_m: f64,
+        area_m2: f64,
+        r1_hat: f64,
+        r2_hat: f64,
+    ) -> Result<Self, DigitizeError> {
+        crate::error::positive("wing length_m", wing_length_m)?;
+        crate::error::positive("wing area_m2", area_m2)?;
+        if !(r1_hat > 0.0 && r1_hat < 1.0) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r1_hat",
+                value: r1_hat,
+                allowed: "(0, 1)",
+            });
+        }
+        if !(r2_hat > r1_hat && r2_hat * r2_hat < r1_hat) {
+            return Err(DigitizeError::BadParameter {
+                name: "wing r2_hat",
+                value: r2_hat,
+                allowed: "(r1_hat, sqrt(r1_hat))",
+            });
+        }
+        let k = wing_length_m / self.wing_length_m;
+        let scale = |e: &Ellipsoid| Ellipsoid {
+            centre_body_m: e.centre_body_m.map(|x| x * k),
+            semi_axes_m: e.semi_axes_m.map(|x| x * k),
+        };
+        Ok(Self {
+            name: name.to_string(),
+            head: scale(&self.head),
+            thorax: scale(&self.thorax),
+            abdomen: scale(&self.abdomen),
+            hinge_body_m: self.hinge_body_m.map(|x| x * k),
+            wing_length_m,
+            mean_chord_m: area_m2 / wing_length_m,
+            r1_hat,
+            r2_hat,
+            wing_thickness_m: self.wing_thickness_m * k,
+            body_angle_rad: self.body_angle_rad,
+            stroke_plane_rad: self.stroke_plane_rad,
+        })
+    }
+
+    /// By name: `drosophila-male` (or `drosophila`) and `calliphora`.
+    pub fn by_name(name: &str) -> Result<Self, DigitizeError> {
+        match name {
+            "drosophila-male" | "drosophila" => Ok(Self::drosophila()),
+            "calliphora" => Ok(Self::calliphora()),
+            other => Err(DigitizeError::Views(format!(
+                "unknown model insect {other:?}; known: drosophila-male, calliphora"
+            ))),
+        }
+    }
+
+    /// Beta-distribution exponents (p, q) of the chord: mean r1hat, variance r2hat^2 - r1hat^2.
+    fn beta_pq(&self) -> (f64, f64) {
+        let nu =
+            self.r1_hat * (1.0 - self.r1_hat) / (self.r2_hat.powi(2) - self.r1_hat.powi(2)) - 1.0;
+        (self.r1_hat * nu, (1.0 - self.r1_hat) * nu)
+    }
+
+    /// Chord at span fraction `r_hat` in [0, 1], m; integrates to the mean chord.
+    pub fn chord_m(&self, r_hat: f64) -> f64 {
+        self.chord_table().chord_m(r_hat)
+    }
+
+    /// The chord as a precomputed table (for rendering, which needs it per ray sample).
+    pub fn chord_table(&self) -> ChordTable {
+        let (p, q) = self.beta_pq();
+        // B(p, q) by the midpoint rule on 4000 cells: std has no gamma function, p, q > 1.
+        let n = 4000;
+        let norm = (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) / n as f64;
+                r.powf(p - 1.0) * (1.0 - r).powf(q - 1.0)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let m = ChordTable::SAMPLES;
+        let c = (0..=m)
+            .map(|i| {
+                let r = i as f64 / m as f64;
+                self.mean_chord_m * r.powf(p - 1.0) * (1.0 - r).powf(q - 1.0) / norm
+            })
+            .collect();
+        ChordTable { c }
+    }
+
+    /// Largest chord, m.
+    pub fn max_chord_m(&self) -> f64 {
+        self.chord_table().c.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Checks the morphology is physical.
+    pub fn validate(&self) -> Result<(), DigitizeError> {
+        use crate::error::positive;
+        positive("wing_length_m", self.wing_length_m)?;
+        positive("mean_chord_m", self.mean_chord_m)?;
+        positive("wing_thickness_m", self.wing_thickness_m)?;
+        for e in [&self.head, &self.thorax, &self.abdomen] {
+            for a in e.semi_axes_m {
+                positive("semi_axes_m", a)?;
+            }
+        }
+        if !(self.r1_hat > 0.0 && self.r1_hat < 1.0 && self.r2_hat > self.r1_hat) {
+            return Err(DigitizeError::BadParameter {
+                name: "r2_hat",
+                value: self.r2_hat,
+                allowed: "0 < r1_hat < 1 and r2_hat > r1_hat",
+            });
+        }
+        let (p, q) = self.beta_pq();
+        if p <= 1.0 || q <= 1.0 {
+            return Err(DigitizeError::BadParameter {
+                name: "r2_hat",
+                value: self.r2_hat,
+                allowed: "small enough that the beta chord exponents p, q exceed 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// Body frame in world (columns: long axis forward, right, down), level and unyawed.
+    pub fn body_frame(&self) -> Matrix3<f64> {
+        rot_y(self.body_angle_rad)
+    }
+
+    /// Angle from the stroke plane's x axis up to the body long axis, chi - beta.
+    pub fn body_to_stroke_plane_rad(&self) -> f64 {
+        self.body_angle_rad - self.stroke_plane_rad
+    }
+}
+
+/// Chord of the beta planform sampled at 2049 span stations, linearly interpolated
+/// (interpolation error below 1e-4 of the mean chord away from the root singularity of the
+/// slope, negligible against a pixel).
+#[derive(Debug, Clone)]
+pub struct ChordTable {
+    c: Vec<f64>,
+}
+
+impl ChordTable {
+    const SAMPLES: usize = 2048;
+
+    /// Chord at span fraction `r_hat` (0 outside [0, 1]), m.
+    pub fn chord_m(&self, r_hat: f64) -> f64 {
+        if !(0.0..=1.0).contains(&r_hat) {
+            return 0.0;
+        }
+        let x = r_hat * Self::SAMPLES as f64;
+        let i = (x.floor() as usize).min(Self::SAMPLES - 1);
+        let f = x - i as f64;
+        self.c[i] * (1.0 - f) + self.c[i + 1] * f
+    }
+
+    /// Largest chord, m.
+    pub fn max_m(&self) -> f64 {
+        self.c.iter().copied().fold(0.0, f64::max)
+    }
+}
+
+/// Angle programs of one wing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WingPrograms {
+    /// Stroke phi(t).
+    pub stroke: Program,
+    /// Deviation theta(t).
+    pub deviation: Program,
+    /// Pitch alpha(t).
+    pub pitch: Program,
+}
+
+impl WingPrograms {
+    /// Angles at time `t_s`.
+    pub fn at(&self, freq_hz: f64, t_s: f64) -> WingAngles {
+        WingAngles {
+            stroke_rad: self.stroke.eval(freq_hz, t_s),
+            deviation_rad: self.deviation.eval(freq_hz, t_s),
+            pitch_rad: self.pitch.eval(freq_hz, t_s),
+        }
+    }
+}
+
+/// Prescribed kinematics of both wings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Kinematics {
+    /// Wingbeat frequency, Hz.
+    pub freq_hz: f64,
+    /// Right wing.
+    pub right: WingPrograms,
+    /// Left wing.
+    pub left: WingPrograms,
+}
+
+impl Kinematics {
+    /// Hovering Drosophila (MODEL.md sec 2 and 10; Faruque 2011 Ch 5): f = 200 Hz,
+    /// Phi = 74.9 deg sinusoid, pitch 45 tanh(2.7 sin(2 pi f t + 66 deg)), plus a 5 deg
+    /// deviation so that all three angles are exercised.
+    pub fn drosophila_hover() -> Self {
+        let w = WingPrograms {
+            stroke: Program::Sinusoid {
+                amplitude_rad: 74.9f64.to_radians(),
+                phase_rad: 0.0,
+                offset_rad: 0.0,
+            },
+            deviation: Program::Sinusoid {
+                amplitude_rad: 5f64.to_radians(),
+                phase_rad: 0.5,
+                offset_rad: 0.0,
+            },
+            pitch: Program::Tanh {
+                amplitude_rad: 45f64.to_radians(),
+                sharpness: crate::curve_fit::TANH_SHARPNESS,
+                phase_rad: 66f64.to_radians(),
+                offset_rad: 0.0,
+            },
+        };
+        Self {
+            freq_hz: 200.0,
+            right: w,
+            left: w,
+        }
+    }
+
+    /// Calliphorid forward flight (published.toml `[digitization]`): f = 213 Hz, stroke by
+    /// eq 2.2 with half of the 107-112 deg total amplitude and 3 deg offset, stretch 0.3;
+    /// pitch square wave of 56 deg with u_d = (58.7 - 54.0)/2 deg (the fore/aft means).
+    pub fn calliphora_forward() -> Self {
+        let w = WingPrograms {
+            stroke: Program::Eq22 {
+                amplitude_rad: 55f64.to_radians(),
+                phase1_rad: 0.0,
+                stretch: 0.3,
+                phase2_rad: 0.4,
+                offset_rad: 3f64.to_radians(),
+            },
+            deviation: Program::Sinusoid {
+                amplitude_rad: 6f64.to_radians(),
+                phase_rad: 0.8,
+                offset_rad: 0.0,
+            },
+            pitch: Program::Tanh {
+                amplitude_rad: 56f64.to_radians(),
+                sharpness: crate::curve_fit::TANH_SHARPNESS,
+                phase_rad: 70f64.to_radians(),
+                offset_rad: 2.35f64.to_radians(),
+            },
+        };
+        Self {
+            freq_hz: 213.0,
+            right: w,
+            left: w,
+        }
+    }
+
+    /// Angles of one wing at time `t_s`, pitch wrapped to (-90, 90] deg as measured.
+    pub fn angles(&self, side: Side, t_s: f64) -> WingAngles {
+        let p = match side {
+            Side::Right => &self.right,
+            Side::Left => &self.left,
+        };
+        let mut a = p.at(self.freq_hz, t_s);
+        a.pitch_rad = wrap_half_turn(a.pitch_rad);
+        a
+    }
+}

@@ -1,0 +1,30 @@
+//! Writing results safely: never a partial file, never a silent overwrite.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+
+/// Writes `contents` to `path` through a temporary file in the same folder and a rename, so a
+/// failure leaves no partial file. An existing file is replaced only when `force` is set.
+///
+/// # Errors
+/// An existing file without `force`; a path without a file name; write failures.
+pub fn write_new_file(path: &Path, contents: &str, force: bool) -> Result<()> {
+    if path.exists() && !force {
+        bail!(
+            "{} already exists; pass --force to overwrite it",
+            path.display()
+        );
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .with_context(|| format!("{} is not a file path", path.display()))?;
+    let tmp = dir.join(format!(".{}.partial", name.to_string_lossy()));
+    std::fs::write(&tmp, contents).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("moving into {}", path.display()))?;
+    Ok(())
+}
