@@ -15,6 +15,25 @@ use serde::{Deserialize, Serialize};
 /// usual ~95 % band of an asymptotically normal estimator (Tischler & Remple 2006, sec 11.5).
 pub const CRAMER_RAO_SIGMAS: f64 = 2.0;
 
+// JSON has no NaN or infinity: serde_json writes a non-finite f64 as `null`. These read
+// such a `null` back as NaN, so every results file reads back as its own schema.
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn vec_nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    let v = Vec::<Option<f64>>::deserialize(d)?;
+    Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
+fn pairs_nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    let v = Vec::<[Option<f64>; 2]>::deserialize(d)?;
+    Ok(v.into_iter()
+        .map(|p| p.map(|x| x.unwrap_or(f64::NAN)))
+        .collect())
+}
+
 /// The verdict on one comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -56,14 +75,17 @@ pub enum Tolerance {
     /// A stated relative tolerance (fraction of |theirs|), with an absolute floor.
     Relative {
         /// Fraction of |theirs|.
+        #[serde(deserialize_with = "nan_if_null")]
         rel: f64,
         /// Absolute floor, in the number's unit.
+        #[serde(deserialize_with = "nan_if_null")]
         abs: f64,
     },
     /// The published Cramer-Rao standard deviation, in percent of the value, taken at
     /// [`CRAMER_RAO_SIGMAS`].
     CramerRao {
         /// Standard deviation, % of the published value.
+        #[serde(deserialize_with = "nan_if_null")]
         std_percent: f64,
     },
 }
@@ -97,6 +119,7 @@ pub struct Comparison {
     /// Our value; `None` when not reproduced.
     pub ours: Option<f64>,
     /// The published value.
+    #[serde(deserialize_with = "nan_if_null")]
     pub theirs: f64,
     /// `ours - theirs`.
     pub difference: Option<f64>,
@@ -218,16 +241,21 @@ pub struct PoleComparison {
     /// Where the published poles are printed.
     pub source: String,
     /// Our poles as `[re, im]`, rad/s.
+    #[serde(deserialize_with = "pairs_nan_if_null")]
     pub ours: Vec<[f64; 2]>,
     /// Published poles as `[re, im]`, rad/s.
+    #[serde(deserialize_with = "pairs_nan_if_null")]
     pub theirs: Vec<[f64; 2]>,
     /// Our structure.
     pub ours_counts: PoleCounts,
     /// Their structure.
     pub theirs_counts: PoleCounts,
-    /// For each published pole, `|ours - theirs| / |theirs|` to our nearest pole.
+    /// For each published pole, `|ours - theirs| / |theirs|` to our nearest pole (infinite,
+    /// written `null`, when we have no pole).
+    #[serde(deserialize_with = "vec_nan_if_null")]
     pub nearest_relative_distance: Vec<f64>,
     /// The relative distance within which all poles "match".
+    #[serde(deserialize_with = "nan_if_null")]
     pub tolerance_rel: f64,
     /// `Matches` (same structure, every pole within tolerance), `SameSign` (same structure),
     /// `Differs` (different structure).

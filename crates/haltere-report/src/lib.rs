@@ -44,7 +44,8 @@
 //!
 //! Objects are written with sorted `numbers` keys and studies, comparisons and poles in run
 //! order, so two runs of the same program give identical files and a later run can be diffed
-//! key by key. Non-finite numbers are written as `null`.
+//! key by key. Non-finite numbers are written as `null` (and read back as NaN by
+//! [`Results::from_json_str`]), except in `numbers`, which leaves them out.
 
 pub mod compare;
 pub mod html;
@@ -52,7 +53,7 @@ pub mod plot;
 pub mod results;
 
 pub use compare::{Comparison, PoleComparison, PoleCounts, Status, Tolerance};
-pub use results::{Results, StudyResult, StudyStatus};
+pub use results::{ReadError, Results, StudyResult, StudyStatus};
 
 /// The terminal summary: one line per study with its status counts.
 pub fn terminal_summary(results: &Results) -> String {

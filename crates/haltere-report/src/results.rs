@@ -14,6 +14,36 @@ pub const SCHEMA: &str = "haltere-results";
 /// Version of the schema; bumped when a field is renamed or removed.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// Why a results file does not read back.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReadError {
+    /// Not JSON, or not of the results schema (a field missing or of the wrong type).
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// The file (or `<string>`).
+        source_name: String,
+        /// What the parser said, with line and column.
+        message: String,
+    },
+    /// The `schema` field names another schema.
+    #[error("{source_name}: schema = {found:?}, expected {SCHEMA:?}")]
+    Schema {
+        /// The file.
+        source_name: String,
+        /// The schema found.
+        found: String,
+    },
+    /// The file was written under a schema version this program does not read.
+    #[error("{source_name}: schema_version = {found}, this program reads {SCHEMA_VERSION}")]
+    Version {
+        /// The file.
+        source_name: String,
+        /// The version found.
+        found: u32,
+    },
+}
+
 /// A figure of a study: an SVG document and what it shows.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Figure {
@@ -53,7 +83,10 @@ pub struct StudyResult {
     pub comparisons: Vec<Comparison>,
     /// Published pole sets against ours.
     pub poles: Vec<PoleComparison>,
-    /// Further numbers of ours without a published counterpart, by key.
+    /// Further numbers of ours without a published counterpart, by key. A non-finite
+    /// value (a Cramer-Rao bound of an unidentifiable parameter) is left out of the file:
+    /// the map holds numbers only, so `null` would not read back.
+    #[serde(serialize_with = "finite_numbers")]
     pub numbers: BTreeMap<String, f64>,
     /// Figures.
     pub figures: Vec<Figure>,
@@ -87,9 +120,12 @@ impl StudyResult {
         }
     }
 
-    /// Records a number under `study/key`.
+    /// Records a number under `study/key`; a non-finite value is not recorded (a number
+    /// that does not exist is absent from `results.json`, not `null`).
     pub fn number(&mut self, key: &str, value: f64) {
-        self.numbers.insert(format!("{}/{key}", self.name), value);
+        if value.is_finite() {
+            self.numbers.insert(format!("{}/{key}", self.name), value);
+        }
     }
 
     /// Adds a comparison; its key is prefixed with the study name.
@@ -112,6 +148,14 @@ impl StudyResult {
             svg,
         });
     }
+}
+
+/// Writes the finite entries of a number map (JSON has no NaN or infinity).
+fn finite_numbers<S: serde::Serializer>(
+    numbers: &BTreeMap<String, f64>,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.collect_map(numbers.iter().filter(|(_, v)| v.is_finite()))
 }
 
 /// Counts of statuses over every comparison and pole comparison.
@@ -171,6 +215,33 @@ impl Results {
             summary,
             studies,
         }
+    }
+
+    /// Reads a results file written by [`Results::to_json_string`]; `source` names it in
+    /// errors. Figures come back without their SVG text, which the file does not hold, and
+    /// a number written as `null` (not finite) comes back as NaN.
+    ///
+    /// # Errors
+    /// [`ReadError::Parse`] for malformed JSON or a field of the wrong type,
+    /// [`ReadError::Schema`] and [`ReadError::Version`] for a file of another schema.
+    pub fn from_json_str(text: &str, source: &str) -> Result<Self, ReadError> {
+        let r: Self = serde_json::from_str(text).map_err(|e| ReadError::Parse {
+            source_name: source.to_string(),
+            message: e.to_string(),
+        })?;
+        if r.schema != SCHEMA {
+            return Err(ReadError::Schema {
+                source_name: source.to_string(),
+                found: r.schema,
+            });
+        }
+        if r.schema_version != SCHEMA_VERSION {
+            return Err(ReadError::Version {
+                source_name: source.to_string(),
+                found: r.schema_version,
+            });
+        }
+        Ok(r)
     }
 
     /// Pretty JSON with a trailing newline.

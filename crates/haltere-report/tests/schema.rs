@@ -125,3 +125,69 @@ fn round_trip_is_lossless_and_deterministic() {
     assert_eq!(back, expected);
     assert_eq!(back.to_json_string(), text);
 }
+
+/// A run with numbers that do not exist (the NaN Cramer-Rao bound of an unidentifiable
+/// parameter, a NaN published value, a pole set of ours that is empty, so its nearest
+/// distances are infinite) writes a file that reads back as its own schema: the NaN number
+/// is absent from `numbers`, the other non-finite values are `null` and come back as NaN.
+#[test]
+fn non_finite_values_read_back() {
+    let mut s = StudyResult::new("ch4-id", "Identification", 4);
+    s.number("Lp/cr_percent", f64::NAN);
+    s.number("Lp/insensitivity_percent", f64::INFINITY);
+    s.number("Lp/linearized", -2.5);
+    s.numbers
+        .insert("ch4-id/inserted_directly".into(), f64::NAN);
+    s.compare(Comparison::new(
+        "Lp",
+        "Table 4.2",
+        "1/s",
+        f64::NAN,
+        f64::NAN,
+        Tolerance::CramerRao {
+            std_percent: f64::NAN,
+        },
+    ));
+    let theirs = [Complex64::new(-1.0, 0.0)];
+    s.compare_poles(PoleComparison::new(
+        "poles/p",
+        "eq 4.16",
+        &[],
+        &theirs,
+        0.01,
+    ));
+    let r = Results::new("0.1.0", "embedded", vec![s]);
+    let text = r.to_json_string();
+    let v: Value = serde_json::from_str(&text).expect("valid JSON");
+    let numbers = v["studies"][0]["numbers"].as_object().expect("an object");
+    assert_eq!(
+        numbers.keys().collect::<Vec<_>>(),
+        ["ch4-id/Lp/linearized"],
+        "{text}"
+    );
+    assert!(v["studies"][0]["comparisons"][0]["theirs"].is_null());
+    assert!(v["studies"][0]["poles"][0]["nearest_relative_distance"][0].is_null());
+    let back = Results::from_json_str(&text, "results.json").expect("reads back");
+    let st = &back.studies[0];
+    assert_eq!(st.numbers.len(), 1);
+    assert_eq!(st.numbers["ch4-id/Lp/linearized"], -2.5);
+    assert!(st.comparisons[0].theirs.is_nan());
+    assert_eq!(st.comparisons[0].ours, None);
+    assert!(st.poles[0].nearest_relative_distance[0].is_nan());
+    assert_eq!(back.to_json_string(), text);
+}
+
+#[test]
+fn another_schema_is_refused_by_name() {
+    let text = sample()
+        .to_json_string()
+        .replace("\"schema_version\": 1", "\"schema_version\": 7");
+    let e = Results::from_json_str(&text, "old.json")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "old.json: schema_version = 7, this program reads 1");
+    let e = Results::from_json_str("{\"schema\": 3}", "x.json")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("x.json: invalid type"), "{e}");
+}
