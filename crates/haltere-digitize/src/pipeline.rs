@@ -820,8 +820,16 @@ pub fn read_angles_csv(text: &str) -> Result<Vec<AngleRecord>, DigitizeError> {
                 pitch_rad: num(o + 2)?.to_radians(),
             })
         };
+        // A frame index is a whole number; 2^53 is where f64 stops holding every one.
+        let frame = num(0)?;
+        if !(frame >= 0.0 && frame.fract() == 0.0 && frame <= 9_007_199_254_740_992.0) {
+            return Err(bad(format!(
+                "row {}: frame = {frame} is not a whole number from 0 to 2^53",
+                line + 2
+            )));
+        }
         out.push(AngleRecord {
-            frame: num(0)? as usize,
+            frame: frame as usize,
             t_s: num(1)?,
             wings: [w(2)?, w(5)?],
         });

@@ -234,15 +234,47 @@ pub struct Grey {
 
 /// Reads a PNG or TIFF (8 or 16 bit, grey or colour -> luma) as a grey image.
 pub fn read_grey(path: &Path) -> Result<Grey, DigitizeError> {
-    let img = image::open(path).map_err(|e| DigitizeError::Image {
-        path: path.display().to_string(),
-        message: e.to_string(),
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| DigitizeError::Io {
+        path: shown.clone(),
+        source,
     })?;
+    grey_from_bytes(&bytes, &shown)
+}
+
+/// Decodes a PNG or TIFF held in memory (the format is recognised from its first bytes) as
+/// a grey image, as [`read_grey`] does for a file; `source` names it in errors.
+///
+/// # Errors
+/// [`DigitizeError::Image`] naming the source when the bytes are not a PNG or TIFF the
+/// decoder reads (within its default memory limits), or when a floating-point image has a
+/// pixel outside [0, 1] (NaN included).
+pub fn grey_from_bytes(bytes: &[u8], source: &str) -> Result<Grey, DigitizeError> {
+    let err = |message: String| DigitizeError::Image {
+        path: source.to_string(),
+        message,
+    };
+    let img = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| err(e.to_string()))?
+        .decode()
+        .map_err(|e| err(e.to_string()))?;
     let g = img.to_luma32f();
+    let (width, height) = (g.width(), g.height());
+    let data = g.into_raw();
+    if let Some(i) = data.iter().position(|v| !(0.0..=1.0).contains(v)) {
+        let w = width.max(1) as usize;
+        return Err(err(format!(
+            "pixel (column {}, row {}) has grey value {}, outside [0, 1]",
+            i % w,
+            i / w,
+            data[i]
+        )));
+    }
     Ok(Grey {
-        width: g.width(),
-        height: g.height(),
-        data: g.into_raw(),
+        width,
+        height,
+        data,
     })
 }
 

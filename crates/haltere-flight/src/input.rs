@@ -292,47 +292,82 @@ pub struct Excitation {
 
 fn read_series(path: &Path, column: &str, scale: f64) -> Result<Series, InputError> {
     let shown = path.display().to_string();
-    let err = |m: String| InputError::Read {
+    let bytes = std::fs::read(path).map_err(|e| InputError::Read {
         path: shown.clone(),
-        message: m,
-    };
-    let mut rd = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
-    let headers = rd.headers().map_err(|e| err(e.to_string()))?.clone();
-    let ti = headers
-        .iter()
-        .position(|h| h == "t_s")
-        .ok_or_else(|| err("no column t_s".into()))?;
-    let vi = headers
-        .iter()
-        .position(|h| h == column)
-        .ok_or_else(|| err(format!("no column {column:?}")))?;
-    let (mut t, mut v) = (Vec::new(), Vec::new());
-    for (line, rec) in rd.records().enumerate() {
-        let rec = rec.map_err(|e| err(e.to_string()))?;
-        let parse = |i: usize| -> Result<f64, InputError> {
-            let s = rec.get(i).unwrap_or("");
-            s.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| err(format!("row {}: {s:?} is not a finite number", line + 2)))
+        message: e.to_string(),
+    })?;
+    Series::from_csv(&bytes, &shown, column, scale)
+}
+
+impl Series {
+    /// Parses a CSV time series with a header: columns `t_s` (strictly increasing) and
+    /// `column`, each value multiplied by `scale`; `source` names it in errors.
+    ///
+    /// # Errors
+    /// [`InputError::Read`] naming the source, the row and the value, for a missing column,
+    /// a value that is not a finite number (also after scaling), times that do not increase
+    /// or whose steps overflow, and fewer than two rows.
+    pub fn from_csv(
+        bytes: &[u8],
+        source: &str,
+        column: &str,
+        scale: f64,
+    ) -> Result<Self, InputError> {
+        let err = |m: String| InputError::Read {
+            path: source.to_string(),
+            message: m,
         };
-        let tt = parse(ti)?;
-        if let Some(&last) = t.last()
-            && tt <= last
-        {
-            return Err(err(format!(
-                "row {}: t_s = {tt} does not increase (previous {last})",
-                line + 2
-            )));
+        let mut rd = csv::Reader::from_reader(bytes);
+        let headers = rd.headers().map_err(|e| err(e.to_string()))?.clone();
+        let ti = headers
+            .iter()
+            .position(|h| h == "t_s")
+            .ok_or_else(|| err("no column t_s".into()))?;
+        let vi = headers
+            .iter()
+            .position(|h| h == column)
+            .ok_or_else(|| err(format!("no column {column:?}")))?;
+        let (mut t, mut v) = (Vec::new(), Vec::new());
+        for (line, rec) in rd.records().enumerate() {
+            let rec = rec.map_err(|e| err(e.to_string()))?;
+            let row = line + 2;
+            let parse = |i: usize| -> Result<f64, InputError> {
+                let s = rec.get(i).unwrap_or("");
+                s.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| err(format!("row {row}: {s:?} is not a finite number")))
+            };
+            let tt = parse(ti)?;
+            if let Some(&last) = t.last() {
+                if tt <= last {
+                    return Err(err(format!(
+                        "row {row}: t_s = {tt} does not increase (previous {last})"
+                    )));
+                }
+                if !(tt - last).is_finite() {
+                    return Err(err(format!(
+                        "row {row}: t_s = {tt:e} is too far from the previous {last:e} (the \
+                         step overflows)"
+                    )));
+                }
+            }
+            let x = parse(vi)?;
+            let scaled = x * scale;
+            if !scaled.is_finite() {
+                return Err(err(format!(
+                    "row {row}: {column} = {x:e} times scale {scale:e} is not a finite number"
+                )));
+            }
+            t.push(tt);
+            v.push(scaled);
         }
-        t.push(tt);
-        v.push(parse(vi)? * scale);
+        if t.len() < 2 {
+            return Err(err("needs at least two rows".into()));
+        }
+        Ok(Series { t_s: t, values: v })
     }
-    if t.len() < 2 {
-        return Err(err("needs at least two rows".into()));
-    }
-    Ok(Series { t_s: t, values: v })
 }
 
 impl InputFile {
@@ -354,6 +389,20 @@ impl InputFile {
     /// [`InputError::UnknownChannel`], [`InputError::OutOfRange`] (non-finite values,
     /// non-positive widths, durations or frequencies), [`InputError::Read`] for CSV files.
     pub fn excitations(&self, base_dir: &Path) -> Result<Vec<Excitation>, InputError> {
+        self.excitations_with(|path, column, scale| {
+            read_series(&base_dir.join(path), column, scale)
+        })
+    }
+
+    /// The excitations, as [`InputFile::excitations`], with CSV signals read by `read_csv`
+    /// (called with the signal's `path`, `column` and scale in channel units).
+    ///
+    /// # Errors
+    /// As [`InputFile::excitations`], and whatever `read_csv` returns.
+    pub fn excitations_with(
+        &self,
+        mut read_csv: impl FnMut(&str, &str, f64) -> Result<Series, InputError>,
+    ) -> Result<Vec<Excitation>, InputError> {
         let mut out = Vec::new();
         for (index, s) in self.signal.iter().enumerate() {
             let name = match s {
@@ -422,24 +471,37 @@ impl InputFile {
                     f1_hz,
                     sweep,
                     ..
-                } => Box::new(Chirp {
-                    amplitude: finite("amplitude", amplitude)? * to_unit,
-                    start_s: finite("start_s", start_s)?,
-                    duration_s: positive("duration_s", duration_s)?,
-                    f0_hz: positive("f0_hz", f0_hz)?,
-                    f1_hz: positive("f1_hz", f1_hz)?,
-                    sweep,
-                }),
+                } => {
+                    let c = Chirp {
+                        amplitude: finite("amplitude", amplitude)? * to_unit,
+                        start_s: finite("start_s", start_s)?,
+                        duration_s: positive("duration_s", duration_s)?,
+                        f0_hz: positive("f0_hz", f0_hz)?,
+                        f1_hz: positive("f1_hz", f1_hz)?,
+                        sweep,
+                    };
+                    // The phase grows in magnitude along the sweep: finite at the end, finite
+                    // throughout (else the signal would be NaN, sin of an overflow).
+                    let end = c.phase(c.duration_s);
+                    if !end.is_finite() {
+                        return Err(bad(
+                            "f1_hz",
+                            f1_hz,
+                            &format!(
+                                "the sweep from f0_hz = {f0_hz:e} over duration_s = \
+                                 {duration_s:e} reaches phase {end} rad; choose frequencies \
+                                 and a duration whose phase is finite"
+                            ),
+                        ));
+                    }
+                    Box::new(c)
+                }
                 SignalSpec::Csv {
                     ref path,
                     ref column,
                     scale,
                     ..
-                } => Box::new(read_series(
-                    &base_dir.join(path),
-                    column,
-                    finite("scale", scale)? * to_unit,
-                )?),
+                } => Box::new(read_csv(path, column, finite("scale", scale)? * to_unit)?),
             };
             out.push(Excitation { channel, signal });
         }
@@ -517,6 +579,19 @@ width_s = 0.1
         );
         let e = err(text.replace("width_s = 0.1", "width_s = -0.1"));
         assert!(e.contains("signal 1: width_s = -0.1"), "{e}");
+        // A sweep whose phase overflows would be NaN (sin of infinity) from its start (log:
+        // f1/f0 overflows) or part way (linear).
+        for sweep in ["linear", "log"] {
+            let chirp = format!(
+                "[[signal]]\nkind = \"chirp\"\nchannel = \"Phi\"\namplitude = 1.0\n\
+                 duration_s = 14.0\nf0_hz = 1e-300\nf1_hz = 1e308\nsweep = \"{sweep}\"\n"
+            );
+            let e = err(chirp);
+            assert!(
+                e.starts_with("signal 0: f1_hz = 1000") && e.contains("phase"),
+                "{e}"
+            );
+        }
     }
 
     #[test]
@@ -534,5 +609,23 @@ width_s = 0.1
         assert!((ex[0].signal.value(2.0) - 0.0).abs() < 1e-15);
         assert_eq!(ex[0].signal.value(3.5), 0.0);
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Values that overflow when scaled, and time steps that overflow, are refused with the
+    /// source, the row and the value: either would give an infinite or NaN signal.
+    #[test]
+    fn csv_series_overflow_is_refused_by_row() {
+        let e = Series::from_csv(b"t_s,x\n0,1\n1,1e300\n", "s.csv", "x", 1e10)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "s.csv: row 3: x = 1e300 times scale 1e10 is not a finite number"
+        );
+        let e = Series::from_csv(b"t_s,x\n-1.7e308,0\n1.7e308,1\n", "s.csv", "x", 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("s.csv: row 3: t_s = 1.7e308 "), "{e}");
+        assert!(e.contains("overflows"), "{e}");
     }
 }

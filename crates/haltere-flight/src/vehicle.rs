@@ -568,7 +568,8 @@ impl Vehicle {
         let inertia_s = rot * ib * rot.transpose();
         let eig = SymmetricEigen::new(inertia_s).eigenvalues;
         let min_eig = eig.min();
-        if min_eig <= 0.0 {
+        // NaN (an overflowing tensor) fails this test too.
+        if !(min_eig > 0.0 && eig.max().is_finite()) {
             return Err(range_err(
                 p,
                 "body.inertia_xz_kg_m2",
@@ -579,9 +580,24 @@ impl Vehicle {
                 ),
             ));
         }
+        // Positive definite, but its determinant may still underflow (moments of 1e-110 kg
+        // m^2) or its inverse overflow: refuse a tensor the physics cannot invert.
         let inertia_s_inv = inertia_s
             .try_inverse()
-            .expect("a positive definite matrix is invertible");
+            .filter(|m| m.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| {
+                range_err(
+                    p,
+                    "body.inertia_xx_kg_m2",
+                    b.inertia_xx_kg_m2,
+                    &format!(
+                        "the inertia tensor (principal moments {:e} to {:e} kg m^2) must have a \
+                         finite inverse",
+                        min_eig,
+                        eig.max()
+                    ),
+                )
+            })?;
         Ok(Self {
             source: source.to_string(),
             spec,
@@ -900,6 +916,35 @@ mod tests {
         let e = rejected(&with_value("kinematics.pitch", Table(combined)));
         assert!(
             e.contains("kinematics.pitch.b1 = -2 ") && e.contains("[0, 100]"),
+            "{e}"
+        );
+    }
+
+    /// Moments small enough that the tensor's determinant underflows to zero, or large
+    /// enough that its eigenvalues overflow, are refused by name, not a panic.
+    #[test]
+    fn uninvertible_inertia_is_refused_by_name() {
+        use toml::Value::Float;
+        let mut text = male_text().to_string();
+        for key in [
+            "body.inertia_xx_kg_m2",
+            "body.inertia_yy_kg_m2",
+            "body.inertia_zz_kg_m2",
+        ] {
+            text = {
+                let doc = text.clone();
+                let mut t: toml::Table = toml::from_str(&doc).unwrap();
+                t["body"]
+                    .as_table_mut()
+                    .unwrap()
+                    .insert(key[5..].into(), Float(1e-110));
+                toml::to_string(&t).unwrap()
+            };
+        }
+        let e = rejected(&text);
+        assert!(
+            e.starts_with("vehicles/test.toml: body.inertia_xx_kg_m2 = 0.")
+                && e.contains("inverse"),
             "{e}"
         );
     }

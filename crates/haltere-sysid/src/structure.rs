@@ -96,6 +96,29 @@ impl Structure {
     ) -> Result<Self, SysidError> {
         let n = states.len();
         let err = |field: String, message: String| SysidError::Structure { field, message };
+        // The model is built with these names, which must be non-empty and distinct.
+        for (field, names) in [
+            ("model.states", &states),
+            ("model.inputs", &inputs),
+            ("data.outputs", &outputs),
+        ] {
+            for (i, name) in names.iter().enumerate() {
+                if name.trim().is_empty() || names[..i].contains(name) {
+                    return Err(err(
+                        field.into(),
+                        format!("name {name:?} is empty or repeated in {names:?}"),
+                    ));
+                }
+            }
+        }
+        for (key, v) in start {
+            if !v.is_finite() {
+                return Err(err(
+                    format!("model.start.{key}"),
+                    format!("{v} is not a finite starting value"),
+                ));
+            }
+        }
         for o in &outputs {
             if !states.contains(o) {
                 return Err(err(
@@ -521,6 +544,18 @@ impl StructureFile {
     /// [`SysidError::Structure`] for TOML errors, unknown fields, a bad band, inputs that do
     /// not match the data, or structure errors; model-file errors for `start_model`.
     pub fn parse(text: &str, base: &Path) -> Result<(Self, Structure), SysidError> {
+        Self::parse_with(text, |path| Ok(StateSpace::read(&base.join(path))?))
+    }
+
+    /// Parses structure-file text as [`StructureFile::parse`] does, with the `start_model`
+    /// file (its path as written) read by `read_model`.
+    ///
+    /// # Errors
+    /// As [`StructureFile::parse`], and whatever `read_model` returns.
+    pub fn parse_with(
+        text: &str,
+        read_model: impl FnOnce(&Path) -> Result<StateSpace, SysidError>,
+    ) -> Result<(Self, Structure), SysidError> {
         let f: StructureFile = toml::from_str(text).map_err(|e| SysidError::Structure {
             field: "file".into(),
             message: e.to_string(),
@@ -549,7 +584,7 @@ impl StructureFile {
             });
         }
         let start_model = match &f.model.start_model {
-            Some(p) => Some(StateSpace::read(&base.join(p))?),
+            Some(p) => Some(read_model(p)?),
             None => None,
         };
         let s = Structure::from_raw(
@@ -670,6 +705,16 @@ start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
             (
                 EXAMPLE.replace("Xu = -1.0", "Zz = -1.0, Xu = -1.0"),
                 "model.start.Zz",
+            ),
+            // found by the structure_toml fuzz target's checks: accepted, but no model
+            (EXAMPLE.replace("Xu = -1.0", "Xu = nan"), "model.start.Xu"),
+            (
+                EXAMPLE.replace(r#"["u", "q", "theta"]"#, r#"["u", "q", "q"]"#),
+                "model.states",
+            ),
+            (
+                EXAMPLE.replace(r#"outputs = ["q", "theta"]"#, r#"outputs = ["q", "q"]"#),
+                "data.outputs",
             ),
         ];
         for (text, field) in cases {
