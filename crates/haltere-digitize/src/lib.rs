@@ -14,6 +14,7 @@ pub mod camera;
 pub mod carve;
 pub mod curve_fit;
 pub mod error;
+pub mod fuzz_entry;
 pub mod pipeline;
 pub mod segment;
 pub mod silhouette;

@@ -48,6 +48,7 @@
 //! [`Results::from_json_str`]), except in `numbers`, which leaves them out.
 
 pub mod compare;
+pub mod fuzz_entry;
 pub mod html;
 pub mod plot;
 pub mod results;

@@ -21,6 +21,7 @@
 pub mod error;
 pub mod fit;
 pub mod frf;
+pub mod fuzz_entry;
 pub mod identify;
 pub mod signal;
 pub mod sim;
