@@ -316,11 +316,17 @@ pub fn read_dlt_csv(text: &str) -> Result<Vec<[f64; 11]>, DigitizeError> {
             continue;
         }
         let row: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
-        rows.push(
-            row.map_err(|e| {
-                DigitizeError::Calibration(format!("line {}: {e} in {line:?}", i + 1))
-            })?,
-        );
+        let row = row
+            .map_err(|e| DigitizeError::Calibration(format!("line {}: {e} in {line:?}", i + 1)))?;
+        if let Some(c) = row.iter().position(|v| !v.is_finite()) {
+            return Err(DigitizeError::NonFiniteCoefficient {
+                line: i + 1,
+                column: c + 1,
+                text: line.split(',').nth(c).unwrap_or("").trim().to_string(),
+                value: row[c],
+            });
+        }
+        rows.push(row);
     }
     if rows.len() != 11 {
         return Err(DigitizeError::Calibration(format!(
@@ -454,6 +460,20 @@ mod tests {
             Err(DigitizeError::Calibration(_))
         ));
         assert!(Camera::dlt([0.0; 11], 10, 10).is_err());
+        // found by the dlt_csv fuzz target: an overflowing coefficient was read as inf
+        let text: Vec<String> = write_dlt_csv(&cams)
+            .lines()
+            .enumerate()
+            .map(|(k, l)| match (k, l.split_once(',')) {
+                (8, Some((_, rest))) => format!("1e400,{rest}"),
+                _ => l.to_string(),
+            })
+            .collect();
+        let e = read_dlt_csv(&text.join("\n")).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "calibration: line 9, column 1: \"1e400\" = inf is not a finite DLT coefficient"
+        );
     }
 
     /// The homogeneous matrix projects as `project` does (to round-off), for pinhole and

@@ -19,6 +19,21 @@ pub enum DigitizeError {
     /// A calibration file could not be read or has the wrong shape.
     #[error("calibration: {0}")]
     Calibration(String),
+    /// A DLT calibration value parses as a number but is NaN or infinite.
+    #[error(
+        "calibration: line {line}, column {column}: {text:?} = {value} is not a finite DLT \
+         coefficient"
+    )]
+    NonFiniteCoefficient {
+        /// Line of the file (from 1).
+        line: usize,
+        /// Column, i.e. camera (from 1).
+        column: usize,
+        /// The value as written.
+        text: String,
+        /// The value read.
+        value: f64,
+    },
     /// A DLT camera is degenerate (its 3x3 part is singular).
     #[error("camera {camera}: DLT coefficients are degenerate (|det| = {det:e})")]
     DegenerateCamera {
