@@ -254,10 +254,13 @@ pub fn grey_from_bytes(bytes: &[u8], source: &str) -> Result<Grey, DigitizeError
         path: source.to_string(),
         message,
     };
-    let img = image::ImageReader::new(std::io::Cursor::new(bytes))
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|e| err(e.to_string()))?
-        .decode()
+        .map_err(|e| err(e.to_string()))?;
+    // The TIFF decoder (tiff 0.10.3) indexes an empty SampleFormat tag and panics: a
+    // malformed frame must be an error, not the end of the run.
+    let img = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| reader.decode()))
+        .map_err(|_| err("the decoder failed on a malformed file".into()))?
         .map_err(|e| err(e.to_string()))?;
     let g = img.to_luma32f();
     let (width, height) = (g.width(), g.height());
