@@ -115,3 +115,25 @@ pub fn table_toml(data: &[u8]) {
         }
     }
 }
+
+/// Replays a committed fuzz corpus, `fuzz/corpus/<target>/` of the repository whose crate
+/// lies at `manifest_dir`, through `entry`: the corpus replay tests of every crate call this
+/// (a panic fails the test; each file's path is printed first, so a failure names it).
+///
+/// # Panics
+/// When the folder is missing or empty, or `entry` panics.
+pub fn replay_corpus(manifest_dir: &str, target: &str, entry: fn(&[u8])) {
+    let dir = std::path::Path::new(manifest_dir)
+        .join("../../fuzz/corpus")
+        .join(target);
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("directory entry").path())
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "{}: no corpus files", dir.display());
+    for f in files {
+        println!("{}", f.display());
+        entry(&std::fs::read(&f).expect("readable corpus file"));
+    }
+}

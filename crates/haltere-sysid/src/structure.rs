@@ -72,6 +72,29 @@ pub enum RawEntry {
     Symbol(String),
 }
 
+/// A structure as a structure file describes it, before its symbols are numbered: the
+/// argument of [`Structure::from_raw`]. `Default` gives no delays, no starting values and
+/// no starting model.
+#[derive(Debug, Clone, Default)]
+pub struct RawStructure {
+    /// State names.
+    pub states: Vec<String>,
+    /// Input names.
+    pub inputs: Vec<String>,
+    /// Output names (each a state).
+    pub outputs: Vec<String>,
+    /// `A`, row-major: numbers fixed, symbols free (a repeated symbol is tied).
+    pub a: Vec<Vec<RawEntry>>,
+    /// `B`, row-major.
+    pub b: Vec<Vec<RawEntry>>,
+    /// Input delays by input name.
+    pub delays: BTreeMap<String, RawEntry>,
+    /// Starting values by symbol.
+    pub start: BTreeMap<String, f64>,
+    /// Starting values for symbols not in `start`, from this model's entries.
+    pub start_model: Option<StateSpace>,
+}
+
 /// Turns one raw entry (field name, entry, start-model value) into an [`Entry`].
 type EntryParser<'a> = dyn FnMut(String, &RawEntry, Option<f64>) -> Result<Entry, SysidError> + 'a;
 
@@ -83,17 +106,34 @@ impl Structure {
     /// # Errors
     /// [`SysidError::Structure`] naming the field for shapes, unknown outputs, bad symbols
     /// and missing starting values.
-    #[allow(clippy::too_many_arguments)]
-    pub fn from_raw(
-        states: Vec<String>,
-        inputs: Vec<String>,
-        outputs: Vec<String>,
-        a: &[Vec<RawEntry>],
-        b: &[Vec<RawEntry>],
-        delays: &BTreeMap<String, RawEntry>,
-        start: &BTreeMap<String, f64>,
-        start_model: Option<&StateSpace>,
-    ) -> Result<Self, SysidError> {
+    ///
+    /// ```
+    /// use haltere_sysid::structure::{RawEntry, RawStructure, Structure};
+    /// let sym = |x: &str| RawEntry::Symbol(x.into());
+    /// let s = Structure::from_raw(RawStructure {
+    ///     states: vec!["w".into()],
+    ///     inputs: vec!["Phi".into()],
+    ///     outputs: vec!["w".into()],
+    ///     a: vec![vec![sym("Zw")]],
+    ///     b: vec![vec![sym("Z_Phi")]],
+    ///     start: [("Zw".to_string(), -2.0), ("Z_Phi".to_string(), -8.0)].into(),
+    ///     ..Default::default()
+    /// })?;
+    /// assert_eq!(s.outputs, ["w"]);
+    /// # Ok::<(), haltere_sysid::SysidError>(())
+    /// ```
+    pub fn from_raw(raw: RawStructure) -> Result<Self, SysidError> {
+        let RawStructure {
+            states,
+            inputs,
+            outputs,
+            a,
+            b,
+            delays,
+            start,
+            start_model,
+        } = raw;
+        let (a, b, delays, start, start_model) = (&a, &b, &delays, &start, start_model.as_ref());
         let n = states.len();
         let err = |field: String, message: String| SysidError::Structure { field, message };
         // The model is built with these names, which must be non-empty and distinct.
@@ -424,16 +464,16 @@ impl Structure {
         if delay {
             start.insert("tau".into(), 0.0);
         }
-        Self::from_raw(
+        Self::from_raw(RawStructure {
             states,
-            vec![input.to_string()],
-            vec![output.to_string()],
-            &a,
-            &b,
-            &delays,
-            &start,
-            None,
-        )
+            inputs: vec![input.to_string()],
+            outputs: vec![output.to_string()],
+            a: a.clone(),
+            b: b.clone(),
+            delays: delays.clone(),
+            start: start.clone(),
+            ..Default::default()
+        })
     }
 }
 
@@ -587,16 +627,16 @@ impl StructureFile {
             Some(p) => Some(read_model(p)?),
             None => None,
         };
-        let s = Structure::from_raw(
-            f.model.states.clone(),
-            f.model.inputs.clone(),
-            f.data.outputs.clone(),
-            &f.model.a,
-            &f.model.b,
-            &f.model.delays,
-            &f.model.start,
-            start_model.as_ref(),
-        )?;
+        let s = Structure::from_raw(RawStructure {
+            states: f.model.states.clone(),
+            inputs: f.model.inputs.clone(),
+            outputs: f.data.outputs.clone(),
+            a: f.model.a.clone(),
+            b: f.model.b.clone(),
+            delays: f.model.delays.clone(),
+            start: f.model.start.clone(),
+            start_model: start_model.clone(),
+        })?;
         Ok((f, s))
     }
 }

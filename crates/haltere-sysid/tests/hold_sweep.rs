@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 
 use haltere_sysid::fit::FitResult;
 use haltere_sysid::identify::{self, Record, Settings};
-use haltere_sysid::structure::{RawEntry, Structure};
+use haltere_sysid::structure::{RawEntry, RawStructure, Structure};
 
 fn fixture() -> serde_json::Value {
     let path = concat!(
@@ -108,16 +108,15 @@ fn structure(start: &BTreeMap<String, f64>, outputs: &[&str]) -> Structure {
         vec![n(0.0), n(1.0), n(0.0)],
     ];
     let b = vec![vec![s("Xd")], vec![s("Md")], vec![n(0.0)]];
-    Structure::from_raw(
-        vec!["u".into(), "q".into(), "theta".into()],
-        vec!["u_in".into()],
-        outputs.iter().map(|o| o.to_string()).collect(),
-        &a,
-        &b,
-        &BTreeMap::new(),
-        start,
-        None,
-    )
+    Structure::from_raw(RawStructure {
+        states: vec!["u".into(), "q".into(), "theta".into()],
+        inputs: vec!["u_in".into()],
+        outputs: outputs.iter().map(|o| o.to_string()).collect(),
+        a: a.clone(),
+        b: b.clone(),
+        start: start.clone(),
+        ..Default::default()
+    })
     .expect("valid structure")
 }
 

@@ -48,6 +48,7 @@ pub use haltere_sysid as sysid;
 pub mod analysis;
 pub mod bridge;
 pub mod derivatives;
+pub mod fuzz_entry;
 pub mod io;
 pub mod json;
 pub mod pipeline;

@@ -238,7 +238,8 @@ fn digitize(a: &RunArgs) -> Result<()> {
     let model = haltere::bridge::model_insect(&haltere::flight::Vehicle::load(&a.vehicle)?)?;
     let dlt = read_dlt_csv(
         &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
-    )?;
+    )
+    .with_context(|| format!("calibration {}", cal.display()))?;
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(views)
         .with_context(|| format!("reading {}", views.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))

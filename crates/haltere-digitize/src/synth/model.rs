@@ -1,10 +1,11 @@
 //! The model insect: ellipsoid body parts, beta-planform wings, and their kinematics.
 
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
 use crate::DigitizeError;
 use crate::angles::{Side, WingAngles, rot_y, wrap_half_turn};
 use crate::curve_fit::Program;
-use nalgebra::Matrix3;
-use serde::{Deserialize, Serialize};
 
 /// An ellipsoid with axes along the body axes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -1,14 +1,15 @@
 //! Rendering silhouettes: posing the model, ray tests against its parts, anti-aliased
 //! coverage, masks, blur.
 
-use super::*;
-use crate::angles::{Side, WingAngles, stroke_plane_frame, wing_axes};
-use crate::camera::Camera;
-use crate::silhouette::Mask;
 use nalgebra::{Matrix3, Vector2, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
+
+use super::*;
+use crate::angles::{Side, WingAngles, stroke_plane_frame, wing_axes};
+use crate::camera::Camera;
+use crate::silhouette::Mask;
 
 /// The model posed at one instant: world positions of its parts.
 #[derive(Debug, Clone)]

@@ -1,11 +1,12 @@
 //! The synthetic camera rig and imaging: orthogonal views, blur, noise and occlusion.
 
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
 use super::*;
 use crate::DigitizeError;
 use crate::angles::Side;
 use crate::camera::Camera;
-use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 
 /// A dark disc drawn in one camera's images: something between that camera and the insect
 /// (the dissertation's occlusion case, sec 2.3.4).

@@ -9,7 +9,7 @@ use haltere_lti::StateSpace;
 use haltere_sysid::identify::Record;
 use haltere_sysid::signal::{Sweep, SweepLaw, decimate};
 use haltere_sysid::sim::{Hold, simulate};
-use haltere_sysid::structure::{RawEntry, Structure};
+use haltere_sysid::structure::{RawEntry, RawStructure, Structure};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -89,16 +89,15 @@ pub fn structure(
             (s.to_string(), m[(*r, *c)] * start_factor)
         })
         .collect();
-    Structure::from_raw(
-        truth.states.clone(),
-        truth.inputs.clone(),
-        outputs.iter().map(|s| s.to_string()).collect(),
-        &raw("A", &truth.a),
-        &raw("B", &truth.b),
-        &BTreeMap::new(),
-        &start,
-        None,
-    )
+    Structure::from_raw(RawStructure {
+        states: truth.states.clone(),
+        inputs: truth.inputs.clone(),
+        outputs: outputs.iter().map(|s| s.to_string()).collect(),
+        a: (raw("A", &truth.a)),
+        b: (raw("B", &truth.b)),
+        start: start.clone(),
+        ..Default::default()
+    })
     .expect("test structure is valid")
 }
 

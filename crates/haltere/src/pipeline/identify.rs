@@ -14,7 +14,7 @@ use haltere_sysid::fit::{FitResult, TfData};
 use haltere_sysid::frf::{self, Frf};
 use haltere_sysid::identify::Settings;
 use haltere_sysid::spectra::{self, FreqGrid, SpectralMatrix, Welch};
-use haltere_sysid::structure::{RawEntry, Structure};
+use haltere_sysid::structure::{RawEntry, RawStructure, Structure};
 use num_complex::Complex64;
 
 /// Conditioned responses of `outputs` to `inputs` (series names) from several runs: each
@@ -110,16 +110,15 @@ pub fn structure(
             values.insert((*name).to_string(), start.b[(i, j)]);
         }
     }
-    Ok(Structure::from_raw(
-        start.states.clone(),
-        start.inputs.clone(),
-        outputs.iter().map(|s| (*s).to_string()).collect(),
-        &a,
-        &b,
-        &BTreeMap::new(),
-        &values,
-        None,
-    )?)
+    Ok(Structure::from_raw(RawStructure {
+        states: start.states.clone(),
+        inputs: start.inputs.clone(),
+        outputs: outputs.iter().map(|s| (*s).to_string()).collect(),
+        a: a.clone(),
+        b: b.clone(),
+        start: values.clone(),
+        ..Default::default()
+    })?)
 }
 
 /// Points of the pairs `keep` accepts (output, input names), each with coherence above the

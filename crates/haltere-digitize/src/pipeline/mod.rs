@@ -1,0 +1,282 @@
+//! The per-frame measurement path (silhouettes -> hull -> groups -> planes -> angles), the
+//! angle records it writes, and their scoring against ground truth.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::DigitizeError;
+use crate::angles::Side;
+use crate::camera::Camera;
+use crate::segment::body_estimate;
+use crate::silhouette::{Integral, Mask};
+use crate::synth::ModelInsect;
+
+mod continuity;
+mod frame;
+mod io;
+mod params;
+mod score;
+
+pub use continuity::*;
+pub use frame::*;
+pub use io::*;
+pub use params::*;
+pub use score::*;
+
+/// Consecutive frames per block of the body pass: one full body search per block, local
+/// searches seeded from the previous estimate for the rest (blocks run in parallel). A
+/// seeded search stays near its seed where the template's score is flat, so a chain of
+/// them drifts: with blocks of 32 frames (16 estimates) the body axis wandered up to 4.5
+/// deg from the truth against 0.3-4 deg for full searches, and the mean wing-angle error
+/// over 64 benchmark frames was 0.81 deg; with blocks of 8 it is 0.43 deg, for 12 % more
+/// time.
+pub const SEED_BLOCK_FRAMES: usize = 8;
+
+/// Frames between body estimates in the body pass (frames whose index is a multiple of
+/// this). The body pose a frame is digitized with is a line fitted through the estimates
+/// of the frames around it where the wings are clear of the body (see `smoothed_poses`),
+/// and a body moves smoothly over a wingbeat (35 frames of the 7002 frames/s benchmark),
+/// so every second frame gives that line enough estimates at half the cost. (Every fourth
+/// frame was too few: over two wingbeats of the benchmark the mean error rose from 0.77 to
+/// 1.00 deg, and to 1.59 deg in the last 16 frames, where the window is one-sided; every
+/// frame gives 0.74 deg.) A divisor of [`SEED_BLOCK_FRAMES`].
+pub const BODY_STRIDE: usize = 2;
+
+/// One frame's unconstrained body estimate: origin, long axis, template fill.
+type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
+
+/// Body (origin, long axis) per frame from the frames around it. Within `half_window`
+/// frames, the frames whose template is wholly filled (fill at least the window's best less
+/// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
+/// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
+/// wingbeat), evaluated at the frame (or at the nearest of those frames, if it lies beyond
+/// them).
+fn smoothed_poses(
+    first: &[Option<BodyEstimate>],
+    half_window: usize,
+) -> Vec<Option<(Vector3<f64>, Vector3<f64>)>> {
+    (0..first.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half_window);
+            let hi = (i + half_window + 1).min(first.len());
+            let win: Vec<(f64, Vector3<f64>, Vector3<f64>, f64)> = (lo..hi)
+                .filter_map(|k| first[k].map(|(o, a, f)| (k as f64 - i as f64, o, a, f)))
+                .collect();
+            let top = win.iter().map(|w| w.3).fold(f64::MIN, f64::max);
+            let good: Vec<_> = win.iter().filter(|w| w.3 >= top - 0.005).collect();
+            let r = good.first()?.2;
+            let axis: Vector3<f64> = good
+                .iter()
+                .map(|w| if w.2.dot(&r) < 0.0 { -w.2 } else { w.2 })
+                .sum();
+            let n = good.len() as f64;
+            let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
+            let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
+            let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
+            // the line is evaluated at the frame, or at the nearest estimate's time when the
+            // frame lies beyond them (near either end of the sequence): a slope fitted to
+            // a few estimates on one side is not extrapolated
+            let t_lo = good.iter().map(|w| w.0).fold(f64::MAX, f64::min);
+            let t_hi = good.iter().map(|w| w.0).fold(f64::MIN, f64::max);
+            let origin = if stt > 0.0 {
+                let slope = good
+                    .iter()
+                    .map(|w| (w.1 - om) * (w.0 - tm))
+                    .sum::<Vector3<f64>>()
+                    / stt;
+                om + slope * (0.0f64.clamp(t_lo, t_hi) - tm)
+            } else {
+                om
+            };
+            Some((origin, axis.normalize()))
+        })
+        .collect()
+}
+
+/// Digitizes frames `0..n`, getting each frame's masks from `masks(i)`. Two passes, each
+/// parallel over frames: carving and an unconstrained body estimate, then segmentation and
+/// fits with the body axis smoothed over `body_window_frames` (about one wingbeat).
+/// Returns the records of the frames that worked and the errors of those that did not
+/// (never filled in). Frames are processed in chunks of 64 so memory stays bounded.
+pub fn digitize_sequence<F>(
+    cams: &[Camera],
+    n: usize,
+    frame_rate_hz: f64,
+    p: &DigitizeParams,
+    body_window_frames: usize,
+    masks: F,
+    progress: &(dyn Fn() + Sync),
+) -> (Vec<AngleRecord>, Vec<DigitizeError>)
+where
+    F: Fn(usize) -> Result<Vec<Mask>, DigitizeError> + Sync,
+{
+    let half = body_window_frames / 2;
+    let chunk = 64.max(2 * half + 1);
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    // Hulls and body estimates of frames `lo..lo + hulls.len()`, kept from one chunk to the
+    // next so the margin a chunk shares with the one before is carved and body-fitted once.
+    let mut hulls: Vec<Result<Carved, DigitizeError>> = Vec::new();
+    let chord = p.morphology.as_ref().map(ModelInsect::chord_table);
+    let mut first: Vec<Option<BodyEstimate>> = Vec::new();
+    let mut lo = 0;
+    let mut start = 0;
+    while start < n {
+        // frames [start - half, end + half) so each kept frame sees its whole window
+        let new_lo = start.saturating_sub(half);
+        let end = (start + chunk).min(n);
+        let hi = (end + half).min(n);
+        let drop = (new_lo - lo).min(hulls.len());
+        hulls.drain(..drop);
+        first.drain(..drop);
+        lo = new_lo;
+        let have = lo + hulls.len();
+        hulls.par_extend(
+            (have..hi)
+                .into_par_iter()
+                .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i))),
+        );
+        // Unconstrained body estimates of the new frames (every BODY_STRIDE-th), in
+        // parallel blocks of consecutive frames aligned on multiples of SEED_BLOCK_FRAMES
+        // (so a frame's estimate does not depend on where the chunks fall): the first
+        // estimate of a block (or one after a failure) gets the full search, the others a
+        // local search seeded from the estimate before (see `segment_seeded`); the wing
+        // split waits for the second pass.
+        let blocks: Vec<(usize, usize)> = {
+            let mut b = Vec::new();
+            let mut s = have;
+            while s < hi {
+                let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
+                b.push((s, e));
+                s = e;
+            }
+            b
+        };
+        let carried_seed = (lo..have)
+            .rev()
+            .find(|f| f % BODY_STRIDE == 0)
+            .and_then(|f| first[f - lo]);
+        let new_first: Vec<Option<BodyEstimate>> = blocks
+            .into_par_iter()
+            .flat_map_iter(|(s, e)| {
+                let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
+                    None
+                } else {
+                    carried_seed
+                };
+                let mut out = Vec::with_capacity(e - s);
+                for i in s..e {
+                    if i % BODY_STRIDE != 0 {
+                        out.push(None);
+                        continue;
+                    }
+                    let est = hulls[i - lo].as_ref().ok().and_then(|c| {
+                        let seed = prev.map(|(o, a, f)| ((o, a), f));
+                        let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
+                        Some((o, b.column(0).into(), f))
+                    });
+                    prev = est;
+                    out.push(est);
+                }
+                out
+            })
+            .collect();
+        first.extend(new_first);
+        let prior = smoothed_poses(&first, half);
+        let fwd_hint = Vector3::from(p.segment.forward_hint);
+        let res: Vec<Result<FrameFit, DigitizeError>> = (start..end)
+            .into_par_iter()
+            .map(|i| {
+                let k = i - lo;
+                let pose = prior[k].map(|(o, a)| (o, if a.dot(&fwd_hint) < 0.0 { -a } else { a }));
+                let r = match &hulls[k] {
+                    Ok(c) => fit_frame(
+                        cams,
+                        c,
+                        chord.as_ref(),
+                        p,
+                        i,
+                        i as f64 / frame_rate_hz,
+                        pose,
+                    ),
+                    Err(e) => Err(DigitizeError::Frame {
+                        frame: i,
+                        reason: e.to_string(),
+                    }),
+                };
+                progress();
+                r
+            })
+            .collect();
+        let mut fits: Vec<(Option<&[Integral]>, Option<FrameFit>)> = Vec::with_capacity(res.len());
+        for (k, r) in res.into_iter().enumerate() {
+            let sats = hulls[start - lo + k]
+                .as_ref()
+                .ok()
+                .map(|c| c.sats.as_slice());
+            match r {
+                Ok(f) => fits.push((sats, Some(f))),
+                Err(e) => bad.push(e),
+            }
+        }
+        exchange_candidates(cams, chord.as_ref(), &mut fits);
+        for f in &mut fits {
+            if let Some(e) = f.1.as_ref().and_then(unfitted_wing) {
+                bad.push(e);
+                f.1 = None;
+            }
+        }
+        ok.extend(
+            fits.into_iter()
+                .filter_map(|f| f.1)
+                .map(|f| (f.record, f.cands)),
+        );
+        start = end;
+    }
+    // Frames where a wing's best plate explains the silhouettes far worse than in the
+    // sequence's typical frame are reported, not kept.
+    let typical: [f64; 2] = std::array::from_fn(|k| median_best(ok.iter().map(|r| &r.1[k])));
+    ok.retain(|r| {
+        let poor = (0..2).find(|&k| {
+            r.1[k]
+                .first()
+                .is_some_and(|c| c.1 < POOR_FIT_FRACTION * typical[k])
+        });
+        if let Some(k) = poor {
+            bad.push(DigitizeError::Frame {
+                frame: r.0.frame,
+                reason: format!(
+                    "{} wing: the best plate scores {:.2} against the sequence's median {:.2} \
+                     (below {POOR_FIT_FRACTION} of it: the wing is missing from a view)",
+                    Side::BOTH[k].name(),
+                    r.1[k][0].1,
+                    typical[k]
+                ),
+            });
+        }
+        poor.is_none()
+    });
+    bad.sort_by_key(|e| match e {
+        DigitizeError::Frame { frame, .. } => *frame,
+        _ => usize::MAX,
+    });
+    // Mirror-image ambiguities resolved by continuity through runs of consecutive frames.
+    let mut i = 0;
+    while i < ok.len() {
+        let mut j = i + 1;
+        while j < ok.len() && ok[j].0.frame == ok[j - 1].0.frame + 1 {
+            j += 1;
+        }
+        for k in 0..2 {
+            let c: Vec<Candidates> = ok[i..j].iter().map(|r| r.1[k].clone()).collect();
+            for (r, a) in ok[i..j]
+                .iter_mut()
+                .zip(resolve_by_continuity(&c, CONTINUITY_TOLERANCE))
+            {
+                r.0.wings[k] = a;
+            }
+        }
+        i = j;
+    }
+    (ok.into_iter().map(|r| r.0).collect(), bad)
+}

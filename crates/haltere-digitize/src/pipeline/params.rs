@@ -1,0 +1,77 @@
+//! The digitizer's parameters: voxel size, search box, segmentation and fit settings.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::carve::CarveParams;
+use crate::segment::SegmentParams;
+use crate::synth::ModelInsect;
+
+/// Default voxel edge, in pixel footprints at the insect. The wing angles are fitted to the
+/// silhouettes themselves, pixel by pixel (see [`crate::wing_fit::refine`]); the voxels
+/// only find the body and start each wing's fit, and two pixels do that as well as one at
+/// an eighth of the voxels. Mean wing-angle error on the synthetic benchmark at 2 px (1 px):
+/// Drosophila over 64 frames 0.43 (0.45) deg, with the occlusion 1.34 (1.31) deg,
+/// Calliphora 0.74 (0.62) deg; digitizing is 4.7 times faster (see the `throughput`
+/// benchmark).
+pub const DEFAULT_VOXEL_PIXELS: f64 = 2.0;
+
+/// Everything the measurement needs besides images and cameras.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DigitizeParams {
+    /// Carving grid and search volume.
+    pub carve: CarveParams,
+    /// Body/wing grouping.
+    pub segment: SegmentParams,
+    /// Right hinge in body axes, m (left mirrored).
+    pub hinge_body_m: [f64; 3],
+    /// Voxels nearer the hinge than this are not used in the wing plane fit, m.
+    pub outboard_min_m: f64,
+    /// Angle from the stroke plane's x axis up to the body long axis (chi - beta), rad.
+    pub body_to_stroke_plane_rad: f64,
+    /// Morphology prior (body template, wing planform), when the silhouettes should be
+    /// used to refine the wing angles (see [`crate::wing_fit::refine`]).
+    pub morphology: Option<ModelInsect>,
+}
+
+impl DigitizeParams {
+    /// Settings scaled to a model insect: search cube of half-edge 1.3 (R + body half
+    /// length); exclusion sphere reaching past the thorax; outboard voxels beyond 0.3 R from
+    /// the hinge (the root, where wing and body hulls merge, is left out); erosion by a
+    /// third of the thorax half-width.
+    pub fn for_model(m: &ModelInsect, voxel_m: f64) -> Self {
+        let body_half = [m.head, m.thorax, m.abdomen]
+            .iter()
+            .map(|e| e.centre_body_m[0].abs() + e.semi_axes_m[0])
+            .fold(0.0, f64::max);
+        let thorax_half_width = m.thorax.semi_axes_m[1].min(m.thorax.semi_axes_m[2]);
+        Self {
+            carve: CarveParams {
+                voxel_m,
+                half_extent_m: 1.15 * (m.wing_length_m + body_half),
+            },
+            segment: SegmentParams {
+                erosion_voxels: ((thorax_half_width / 3.0) / voxel_m).round().max(2.0) as usize,
+                body_exclusion_radius_m: Vector3::from(m.hinge_body_m).norm()
+                    + 0.15 * m.wing_length_m,
+                min_wing_voxels: min_wing_voxels(m.wing_length_m, voxel_m),
+                forward_hint: [1.0, 0.0, 0.0],
+                right_hint: [0.0, 1.0, 0.0],
+                wing_seed_distance_m: 0.6 * m.wing_length_m,
+                body_ellipsoids: vec![m.head, m.thorax, m.abdomen],
+            },
+            hinge_body_m: m.hinge_body_m,
+            outboard_min_m: 0.3 * m.wing_length_m,
+            body_to_stroke_plane_rad: m.body_to_stroke_plane_rad(),
+            morphology: Some(m.clone()),
+        }
+    }
+}
+
+/// Fewest voxels a wing group (and a wing's outboard part) may have: the volume of 20
+/// voxels of R/100 (a patch of a wing one voxel thick, well under a hundredth of it), but
+/// at least 8 (a 2 x 2 x 2 block), so that the plane fit has points off any one line.
+pub(super) fn min_wing_voxels(wing_length_m: f64, voxel_m: f64) -> usize {
+    let fine = wing_length_m / 100.0;
+    (20.0 * (fine / voxel_m).powi(3)).round().max(8.0) as usize
+}

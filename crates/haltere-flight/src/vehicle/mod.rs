@@ -1,0 +1,384 @@
+//! Vehicles: morphology, planform, inertia, hinge geometry and nominal kinematics, read from
+//! TOML files whose every value carries its source in a comment.
+//!
+//! Three vehicles are embedded in the binary (`drosophila-male`, `drosophila-female`,
+//! `calliphora`); any other file can be given by path.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::FlightError;
+use crate::kinematics::{Inputs, Programs, WingInputs};
+
+mod planform;
+mod spec;
+mod validate;
+
+pub use planform::*;
+pub use spec::*;
+
+/// The embedded vehicle files, by name.
+pub const EMBEDDED: [(&str, &str); 3] = [
+    (
+        "drosophila-male",
+        include_str!("../../../../vehicles/drosophila-male.toml"),
+    ),
+    (
+        "drosophila-female",
+        include_str!("../../../../vehicles/drosophila-female.toml"),
+    ),
+    (
+        "calliphora",
+        include_str!("../../../../vehicles/calliphora.toml"),
+    ),
+];
+
+/// A validated vehicle, ready for the physics.
+#[derive(Debug, Clone)]
+pub struct Vehicle {
+    /// Where it came from (embedded name or file path).
+    pub source: String,
+    /// The file contents as parsed.
+    pub spec: VehicleFile,
+    /// Inertia tensor in the stability frame S, kg m^2.
+    pub inertia_s: Matrix3<f64>,
+    /// Its inverse.
+    pub inertia_s_inv: Matrix3<f64>,
+}
+
+impl Vehicle {
+    /// The embedded vehicle of this name, or the vehicle file at this path.
+    ///
+    /// # Errors
+    /// [`FlightError::UnknownVehicle`] when neither exists; read, parse and range errors
+    /// otherwise.
+    pub fn load(name_or_path: &str) -> Result<Self, FlightError> {
+        if let Some((name, text)) = EMBEDDED.iter().find(|(n, _)| *n == name_or_path) {
+            return Self::from_toml_str(text, name);
+        }
+        let path = Path::new(name_or_path);
+        if path.exists() {
+            return Self::from_file(path);
+        }
+        Err(FlightError::UnknownVehicle {
+            name: name_or_path.to_string(),
+            embedded: EMBEDDED.map(|(n, _)| n).join(", "),
+        })
+    }
+
+    /// Reads and validates a vehicle file.
+    ///
+    /// # Errors
+    /// [`FlightError::Io`], [`FlightError::Parse`] (naming the key), [`FlightError::OutOfRange`].
+    pub fn from_file(path: &Path) -> Result<Self, FlightError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| FlightError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &shown)
+    }
+
+    /// Parses and validates vehicle TOML; `source` names it in errors.
+    ///
+    /// # Errors
+    /// [`FlightError::Parse`] for syntax errors and unknown or missing keys,
+    /// [`FlightError::OutOfRange`] for non-physical values.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<Self, FlightError> {
+        let spec: VehicleFile = toml::from_str(text).map_err(|e| FlightError::Parse {
+            path: source.to_string(),
+            message: e.to_string().trim_end().replace('\n', " | "),
+        })?;
+        Self::from_spec(spec, source)
+    }
+
+    /// The vehicle's short name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// Mass, kg.
+    pub fn mass_kg(&self) -> f64 {
+        self.spec.body.mass_kg
+    }
+
+    /// Gravitational acceleration, m/s^2.
+    pub fn gravity(&self) -> f64 {
+        self.spec.environment.gravity_m_s2
+    }
+
+    /// Weight `m g`, N.
+    pub fn weight_n(&self) -> f64 {
+        self.mass_kg() * self.gravity()
+    }
+
+    /// Air density, kg/m^3.
+    pub fn rho(&self) -> f64 {
+        self.spec.environment.air_density_kg_m3
+    }
+
+    /// The kinematic programs.
+    pub fn programs(&self) -> Programs {
+        self.spec.kinematics.programs
+    }
+
+    /// The nominal inputs of the file (collective only), in rad and Hz.
+    pub fn nominal_inputs(&self) -> Inputs {
+        let k = &self.spec.kinematics;
+        Inputs::collective(WingInputs {
+            f_hz: k.frequency_hz,
+            stroke_amplitude_rad: k.stroke_amplitude_deg.to_radians(),
+            stroke_plane_rad: k.stroke_plane_deg.to_radians(),
+            stroke_offset_rad: k.stroke_offset_deg.to_radians(),
+            pitch_asymmetry_rad: k.pitch_asymmetry_deg.to_radians(),
+        })
+    }
+
+    /// Hinge position of one wing relative to the centre of mass, in S.
+    pub fn hinge(&self, side_sign: f64) -> Vector3<f64> {
+        let h = &self.spec.hinge;
+        Vector3::new(h.dx_m, side_sign * h.lateral_m, h.dz_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn male_text() -> &'static str {
+        EMBEDDED[0].1
+    }
+
+    #[test]
+    fn embedded_vehicles_load() {
+        for (name, _) in EMBEDDED {
+            let v = Vehicle::load(name).unwrap();
+            assert_eq!(v.name(), name);
+        }
+    }
+
+    #[test]
+    fn blade_elements_reproduce_planform_moments() {
+        // Gauss-Jacobi with n nodes integrates polynomials of degree 2n-1 against the chord
+        // exactly, so the area and the first three moments are right to rounding (1e-13).
+        let v = Vehicle::load("drosophila-male").unwrap();
+        let (s, len) = (v.spec.wing.area_m2, v.spec.wing.length_m);
+        for n in [2, 3, 5, 8, 17] {
+            let el = v.blade_elements(n).unwrap();
+            let m = |k: i32| {
+                el.iter()
+                    .map(|e| e.area_m2 * (e.r_m / len).powi(k))
+                    .sum::<f64>()
+                    / s
+            };
+            assert!((m(0) - 1.0).abs() < 1e-13, "n={n}");
+            assert!((m(1) - v.spec.wing.r1_hat).abs() < 1e-13, "n={n}");
+            assert!((m(2) - v.spec.wing.r2_hat.powi(2)).abs() < 1e-13, "n={n}");
+            assert!((m(3) - v.r3_hat().powi(3)).abs() < 1e-13, "n={n}");
+            assert!(
+                el.iter()
+                    .all(|e| e.r_m > 0.0 && e.r_m < len && e.area_m2 > 0.0)
+            );
+        }
+    }
+
+    #[test]
+    fn inertia_rotates_by_hovering_angle() {
+        // chi = 90 deg swaps the body x and z moments (a rotation about y).
+        let v = Vehicle::load("drosophila-male").unwrap();
+        let b = &v.spec.body;
+        assert_eq!((b.hovering_angle_deg, b.inertia_xz_kg_m2), (90.0, 0.0));
+        assert!((v.inertia_s[(0, 0)] - b.inertia_zz_kg_m2).abs() < 1e-25);
+        assert!((v.inertia_s[(2, 2)] - b.inertia_xx_kg_m2).abs() < 1e-25);
+        let mut spec: VehicleFile = toml::from_str(male_text()).unwrap();
+        spec.body.hovering_angle_deg = 30.0;
+        spec.body.inertia_xz_kg_m2 = 0.0;
+        let v = Vehicle::from_spec(spec.clone(), "t").unwrap();
+        // Trace and I_yy are invariant under a rotation about y.
+        let tr =
+            spec.body.inertia_xx_kg_m2 + spec.body.inertia_yy_kg_m2 + spec.body.inertia_zz_kg_m2;
+        assert!((v.inertia_s.trace() - tr).abs() < 1e-12 * tr);
+        assert_eq!(v.inertia_s[(1, 1)], spec.body.inertia_yy_kg_m2);
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let ixz = (spec.body.inertia_zz_kg_m2 - spec.body.inertia_xx_kg_m2) * s * c;
+        assert!((v.inertia_s[(0, 2)] - ixz).abs() < 1e-12 * tr);
+    }
+
+    /// The male file with one key set to a new value (dotted path into the TOML tables).
+    fn with_value(path: &str, value: toml::Value) -> String {
+        let mut doc: toml::Table = toml::from_str(male_text()).unwrap();
+        let mut keys: Vec<&str> = path.split('.').collect();
+        let last = keys.pop().unwrap();
+        let mut t = &mut doc;
+        for k in keys {
+            t = t.get_mut(k).and_then(toml::Value::as_table_mut).unwrap();
+        }
+        t.insert(last.to_string(), value);
+        toml::to_string(&doc).unwrap()
+    }
+
+    fn rejected(text: &str) -> String {
+        Vehicle::from_toml_str(text, "vehicles/test.toml")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn every_rejection_names_file_key_value_and_range() {
+        use toml::Value::{Float, Table};
+        // (key, bad value, text the value must print as, fragment of the allowed range)
+        let nan = f64::NAN;
+        let cases: &[(&str, f64, &str, &str)] = &[
+            ("body.mass_kg", -1e-6, "-0.000001", "(0, inf)"),
+            ("body.mass_kg", 0.0, "0", "(0, inf)"),
+            ("body.inertia_xx_kg_m2", 0.0, "0", "(0, inf)"),
+            (
+                "body.inertia_yy_kg_m2",
+                -1e-13,
+                "-0.0000000000001",
+                "(0, inf)",
+            ),
+            ("body.inertia_zz_kg_m2", nan, "NaN", "(0, inf)"),
+            (
+                "body.inertia_xz_kg_m2",
+                1e-12,
+                "0.000000000001",
+                "positive definite",
+            ),
+            ("body.hovering_angle_deg", 200.0, "200", "[-180, 180]"),
+            ("hinge.dx_m", 1.0, "1", "within 10 wing lengths"),
+            ("hinge.dz_m", -1.0, "-1", "within 10 wing lengths"),
+            ("hinge.lateral_m", -1e-4, "-0.0001", "[0, 0.0212]"),
+            ("wing.length_m", 0.0, "0", "(0, inf)"),
+            ("wing.area_m2", -1.0, "-1", "(0, inf)"),
+            ("wing.r1_hat", 1.5, "1.5", "(0, 1)"),
+            ("wing.r2_hat", 1.2, "1.2", "(0, 1)"),
+            ("wing.r2_hat", 0.4, "0.4", "between r1_hat"),
+            ("environment.air_density_kg_m3", -1.2, "-1.2", "(0, inf)"),
+            ("environment.gravity_m_s2", 0.0, "0", "(0, inf)"),
+            ("kinematics.frequency_hz", 0.0, "0", "(0, inf)"),
+            ("kinematics.stroke_amplitude_deg", 95.0, "95", "(0, 90]"),
+            ("kinematics.stroke_amplitude_deg", 0.0, "0", "(0, 90]"),
+            ("kinematics.stroke_plane_deg", 100.0, "100", "[-90, 90]"),
+            ("kinematics.stroke_offset_deg", -100.0, "-100", "[-90, 90]"),
+            ("kinematics.pitch_asymmetry_deg", 50.0, "50", "[-45, 45]"),
+            ("kinematics.pitch.amplitude_deg", 100.0, "100", "[0, 90]"),
+            ("kinematics.pitch.phase_deg", 400.0, "400", "[-360, 360]"),
+            ("haltere.pitch_rate_to_stroke_offset", 2.0, "2", "[-1, 1]"),
+            ("haltere.pitch_rate_to_stroke_plane", -2.0, "-2", "[-1, 1]"),
+            (
+                "haltere.roll_rate_to_differential_amplitude",
+                3.0,
+                "3",
+                "[-1, 1]",
+            ),
+            (
+                "haltere.yaw_rate_to_differential_stroke_plane",
+                nan,
+                "NaN",
+                "[-1, 1]",
+            ),
+            ("haltere.band_low_hz", -1.0, "-1", "[0, inf]"),
+            ("haltere.band_high_hz", 0.05, "0.05", "(0.1, 100)"),
+            ("haltere.band_high_hz", 150.0, "150", "(0.1, 100)"),
+        ];
+        for &(key, bad, shown, allowed) in cases {
+            let e = rejected(&with_value(key, Float(bad)));
+            assert!(e.starts_with("vehicles/test.toml: "), "{key}: {e}");
+            assert!(e.contains(&format!("{key} = {shown} ")), "{key}: {e}");
+            assert!(e.contains(allowed), "{key}: {e} should say {allowed}");
+        }
+        for order in [0, 5] {
+            let e = rejected(&with_value(
+                "haltere.filter_order",
+                toml::Value::Integer(order),
+            ));
+            assert!(
+                e.contains(&format!("haltere.filter_order = {order} ")) && e.contains("[1, 4]"),
+                "{e}"
+            );
+        }
+        // The other programs' parameters.
+        let mut stretched = toml::Table::new();
+        stretched.insert("program".into(), "stretched".into());
+        stretched.insert("psi1_deg".into(), Float(0.0));
+        stretched.insert("d".into(), Float(20.0));
+        stretched.insert("psi2_deg".into(), Float(0.0));
+        let e = rejected(&with_value("kinematics.stroke", Table(stretched)));
+        assert!(
+            e.contains("kinematics.stroke.d = 20 ") && e.contains("[-1, 10]"),
+            "{e}"
+        );
+        let mut combined = toml::Table::new();
+        for (k, v) in [
+            ("a1_deg", 40.0),
+            ("b1", -2.0),
+            ("psi_e_deg", 0.0),
+            ("psi_deg", 0.0),
+            ("a2_deg", 40.0),
+            ("b2", 2.0),
+            ("psi_c_deg", 0.0),
+            ("d_deg", 0.0),
+        ] {
+            combined.insert(k.into(), Float(v));
+        }
+        combined.insert("program".into(), "combined".into());
+        let e = rejected(&with_value("kinematics.pitch", Table(combined)));
+        assert!(
+            e.contains("kinematics.pitch.b1 = -2 ") && e.contains("[0, 100]"),
+            "{e}"
+        );
+    }
+
+    /// Moments small enough that the tensor's determinant underflows to zero, or large
+    /// enough that its eigenvalues overflow, are refused by name, not a panic.
+    #[test]
+    fn uninvertible_inertia_is_refused_by_name() {
+        use toml::Value::Float;
+        let mut text = male_text().to_string();
+        for key in [
+            "body.inertia_xx_kg_m2",
+            "body.inertia_yy_kg_m2",
+            "body.inertia_zz_kg_m2",
+        ] {
+            text = {
+                let doc = text.clone();
+                let mut t: toml::Table = toml::from_str(&doc).unwrap();
+                t["body"]
+                    .as_table_mut()
+                    .unwrap()
+                    .insert(key[5..].into(), Float(1e-110));
+                toml::to_string(&t).unwrap()
+            };
+        }
+        let e = rejected(&text);
+        assert!(
+            e.starts_with("vehicles/test.toml: body.inertia_xx_kg_m2 = 0.")
+                && e.contains("inverse"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_and_missing_keys_are_named() {
+        let text = male_text().replacen("[wing]", "[wing]\nspan_m = 3.0", 1);
+        let e = Vehicle::from_toml_str(&text, "v.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("v.toml: "), "{e}");
+        assert!(e.contains("unknown field `span_m`"), "{e}");
+        let male: VehicleFile = toml::from_str(male_text()).unwrap();
+        let area = format!("area_m2 = {:e}", male.wing.area_m2);
+        let text = male_text().replacen(&area, "", 1);
+        let e = Vehicle::from_toml_str(&text, "v.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing field `area_m2`"), "{e}");
+        let e = Vehicle::load("no-such-fly").unwrap_err().to_string();
+        assert!(
+            e.contains("drosophila-male, drosophila-female, calliphora"),
+            "{e}"
+        );
+    }
+}
