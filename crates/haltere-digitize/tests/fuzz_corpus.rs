@@ -7,20 +7,7 @@ use std::path::PathBuf;
 use haltere_digitize::fuzz_entry;
 
 fn replay(target: &str, entry: fn(&[u8])) {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fuzz/corpus")
-        .join(target);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.expect("directory entry").path())
-        .collect();
-    files.sort();
-    assert!(!files.is_empty(), "{}: no corpus files", dir.display());
-    for f in files {
-        // Printed so that a failing replay names the input (test output is shown on failure).
-        println!("{}", f.display());
-        entry(&std::fs::read(&f).expect("readable corpus file"));
-    }
+    haltere_lti::fuzz_entry::replay_corpus(env!("CARGO_MANIFEST_DIR"), target, entry);
 }
 
 #[test]
