@@ -2,11 +2,11 @@
 //! simulation to an identified linear model (Faruque 2011, sec 3.3-3.4 and Fig 3.7; MODEL
 //! sec 6-7; CIFER practice, Tischler and Remple 2012, ch 7-12).
 //!
-//! 1. [`Flight`] holds a trimmed vehicle, its averaged Jacobians and the loops closed during
+//! 1. [`Flight`](sweeps::Flight) holds a trimmed vehicle, its averaged Jacobians and the loops closed during
 //!    the sweeps: the haltere rate feedback and, where the airframe needs it, the low-gain
 //!    hold controller of MODEL sec 6.
-//! 2. [`Flight::fly`] flies one run of the nonlinear, time-periodic simulator and resamples
-//!    it ([`Flown`]): the body states as deviations from trim, and for every input channel
+//! 2. [`Flight::fly`](sweeps::Flight::fly) flies one run of the nonlinear, time-periodic simulator and resamples
+//!    it ([`Flown`](sweeps::Flown)): the body states as deviations from trim, and for every input channel
 //!    the identification input (sweep + hold, point A of Fig 3.7; `cmd:`) and the input the
 //!    wings receive (that plus the haltere feedback; `applied:`). Recording is locked to the
 //!    stroke (8 samples per wingbeat), so every harmonic of the wingbeat frequency `f` aliases
@@ -17,10 +17,10 @@
 //!    sample on a stroke boundary takes the mean of the two strokes' values (the sampled
 //!    piecewise-constant input then has no half-sample delay). Input and output pass the
 //!    same filter, which therefore cancels in every frequency response.
-//! 3. [`responses`] estimates the conditioned MIMO responses from several runs, one swept
+//! 3. [`responses`](identify::responses) estimates the conditioned MIMO responses from several runs, one swept
 //!    input per run, by summing each window's spectral matrices over the runs (CIFER's
 //!    concatenation of records at the spectral level) before the multi-window composite.
-//! 4. [`structure`] builds a structure whose free entries are those of a published table
+//! 4. [`structure`](identify::structure) builds a structure whose free entries are those of a published table
 //!    and whose fixed entries and starting values come from our linearized model.
 //!
 //! Record lengths: one log sweep of `sweep_s` (16 s in the full studies) per input after a
