@@ -47,6 +47,6 @@ fn main() -> anyhow::Result<()> {
         .iter()
         .map(|x| x[q].abs())
         .fold(0.0, f64::max);
-    println!("peak |q| = {peak:.4} rad/s");
+    println!("peak |q| = {peak:.4} rad/s (within-stroke samples: the wingbeat ripple included)");
     Ok(())
 }
