@@ -7,12 +7,12 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::compare::{Comparison, PoleComparison, Status};
+use crate::compare::{Comparison, PoleComparison, Role, Status};
 
 /// The `schema` field of every results file.
 pub const SCHEMA: &str = "haltere-results";
 /// Version of the schema; bumped when a field is renamed or removed.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Why a results file does not read back.
 #[derive(Debug, thiserror::Error)]
@@ -92,6 +92,13 @@ pub struct StudyResult {
     pub figures: Vec<Figure>,
     /// Notes for the reader: method, settings, caveats.
     pub notes: Vec<String>,
+    /// Comparisons (numbers and pole sets) by role and status; filled in by
+    /// [`Results::new`].
+    #[serde(default)]
+    pub counts: Counts,
+    /// Fidelity bands of the computed numeric comparisons; filled in by [`Results::new`].
+    #[serde(default)]
+    pub fidelity: Fidelity,
 }
 
 impl StudyResult {
@@ -108,7 +115,27 @@ impl StudyResult {
             numbers: BTreeMap::new(),
             figures: Vec::new(),
             notes: Vec::new(),
+            counts: Counts::default(),
+            fidelity: Fidelity::default(),
         }
+    }
+
+    /// Counts this study's comparisons by role and status, and its fidelity bands.
+    pub fn tally(&self) -> (Counts, Fidelity) {
+        let mut counts = Counts::empty();
+        let rows = self
+            .comparisons
+            .iter()
+            .map(|c| (c.role, c.status))
+            .chain(self.poles.iter().map(|p| (p.role, p.status)));
+        for (role, status) in rows {
+            counts.add(role, status);
+        }
+        let mut fidelity = Fidelity::default();
+        for c in self.comparisons.iter().filter(|c| c.role == Role::Computed) {
+            fidelity.add(Band::of(c));
+        }
+        (counts, fidelity)
     }
 
     /// A failed study and its error.
@@ -158,15 +185,189 @@ fn finite_numbers<S: serde::Serializer>(
     serializer.collect_map(numbers.iter().filter(|(_, v)| v.is_finite()))
 }
 
-/// Counts of statuses over every comparison and pole comparison.
+/// Comparisons (numbers and pole sets) by role, then status: `counts[role][status]`, with
+/// every role and status present (zero when none), keyed by [`Role::key`] and
+/// [`Status::key`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(transparent)]
+pub struct Counts(pub BTreeMap<String, BTreeMap<String, usize>>);
+
+impl Counts {
+    /// Every role and status at zero.
+    pub fn empty() -> Self {
+        let mut m = BTreeMap::new();
+        for r in Role::ALL {
+            let inner = Status::ALL
+                .iter()
+                .map(|s| (s.key().to_string(), 0))
+                .collect();
+            m.insert(r.key().to_string(), inner);
+        }
+        Self(m)
+    }
+
+    /// Counts one comparison.
+    pub fn add(&mut self, role: Role, status: Status) {
+        *self
+            .0
+            .entry(role.key().into())
+            .or_default()
+            .entry(status.key().into())
+            .or_default() += 1;
+    }
+
+    /// Adds another count.
+    pub fn merge(&mut self, other: &Counts) {
+        for (r, inner) in &other.0 {
+            for (s, n) in inner {
+                *self
+                    .0
+                    .entry(r.clone())
+                    .or_default()
+                    .entry(s.clone())
+                    .or_default() += n;
+            }
+        }
+    }
+
+    /// Comparisons of `role` with `status`.
+    pub fn get(&self, role: Role, status: Status) -> usize {
+        self.0
+            .get(role.key())
+            .and_then(|m| m.get(status.key()))
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// Comparisons of `role`, any status.
+    pub fn role_total(&self, role: Role) -> usize {
+        Status::ALL.iter().map(|s| self.get(role, *s)).sum()
+    }
+
+    /// Comparisons with `status`, any role.
+    pub fn status_total(&self, status: Status) -> usize {
+        Role::ALL.iter().map(|r| self.get(*r, status)).sum()
+    }
+}
+
+/// The fidelity band of one numeric comparison, by the ratio `ours / theirs`; the bands are
+/// exclusive and taken in this order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Band {
+    /// Status `matches`: within the stated tolerance.
+    WithinTolerance,
+    /// Outside the tolerance, `|ours - theirs| <= 25 % of |theirs|`.
+    Within25Percent,
+    /// Same sign, `1/2 <= ours/theirs <= 2`.
+    Within2x,
+    /// Same sign and further; also a published zero outside its floor, ours exactly zero,
+    /// or one side infinite.
+    Beyond2x,
+    /// Opposite sign.
+    OppositeSign,
+    /// No value of ours.
+    NotReproduced,
+}
+
+impl Band {
+    /// The band of a comparison.
+    pub fn of(c: &Comparison) -> Band {
+        let Some(ours) = c.ours else {
+            return Band::NotReproduced;
+        };
+        if c.status == Status::NotReproduced {
+            return Band::NotReproduced;
+        }
+        if c.status == Status::Matches {
+            return Band::WithinTolerance;
+        }
+        let t = c.theirs;
+        if !ours.is_finite() || !t.is_finite() || t == 0.0 || ours == 0.0 {
+            return Band::Beyond2x;
+        }
+        if ours.signum() != t.signum() {
+            return Band::OppositeSign;
+        }
+        let ratio = ours / t;
+        if (ours - t).abs() <= 0.25 * t.abs() {
+            Band::Within25Percent
+        } else if (0.5..=2.0).contains(&ratio) {
+            Band::Within2x
+        } else {
+            Band::Beyond2x
+        }
+    }
+}
+
+/// Counts of computed numeric comparisons per [`Band`]: exclusive, so the shares within 25 %
+/// are `within_tolerance + within_25_percent` and within 2x adds `within_2x`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Fidelity {
+    /// Within the stated tolerance (status `matches`).
+    pub within_tolerance: usize,
+    /// Otherwise within 25 %.
+    pub within_25_percent: usize,
+    /// Otherwise within a factor of 2, same sign.
+    pub within_2x: usize,
+    /// Same sign, beyond a factor of 2 (or zero or infinite on one side).
+    pub beyond_2x: usize,
+    /// Opposite sign.
+    pub opposite_sign: usize,
+    /// No value of ours.
+    pub not_reproduced: usize,
+    /// All computed numeric comparisons.
+    pub total: usize,
+}
+
+impl Fidelity {
+    /// Counts one row.
+    pub fn add(&mut self, b: Band) {
+        match b {
+            Band::WithinTolerance => self.within_tolerance += 1,
+            Band::Within25Percent => self.within_25_percent += 1,
+            Band::Within2x => self.within_2x += 1,
+            Band::Beyond2x => self.beyond_2x += 1,
+            Band::OppositeSign => self.opposite_sign += 1,
+            Band::NotReproduced => self.not_reproduced += 1,
+        }
+        self.total += 1;
+    }
+
+    /// Adds another study's counts.
+    pub fn merge(&mut self, o: &Fidelity) {
+        self.within_tolerance += o.within_tolerance;
+        self.within_25_percent += o.within_25_percent;
+        self.within_2x += o.within_2x;
+        self.beyond_2x += o.beyond_2x;
+        self.opposite_sign += o.opposite_sign;
+        self.not_reproduced += o.not_reproduced;
+        self.total += o.total;
+    }
+
+    /// The bands with their `results.json` names, in order.
+    pub fn bands(&self) -> [(&'static str, usize); 6] {
+        [
+            ("within_tolerance", self.within_tolerance),
+            ("within_25_percent", self.within_25_percent),
+            ("within_2x", self.within_2x),
+            ("beyond_2x", self.beyond_2x),
+            ("opposite_sign", self.opposite_sign),
+            ("not_reproduced", self.not_reproduced),
+        ]
+    }
+}
+
+/// Counts over the whole run.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Summary {
     /// Studies that ran.
     pub studies_ok: usize,
     /// Studies that failed.
     pub studies_failed: usize,
-    /// Comparisons (numbers and pole sets) by status label.
-    pub by_status: BTreeMap<String, usize>,
+    /// Comparisons (numbers and pole sets) by role and status.
+    pub counts: Counts,
+    /// Fidelity bands of the computed numeric comparisons.
+    pub fidelity: Fidelity,
 }
 
 /// A whole run.
@@ -187,25 +388,20 @@ pub struct Results {
 }
 
 impl Results {
-    /// Gathers studies and counts their statuses.
-    pub fn new(haltere_version: &str, published_file: &str, studies: Vec<StudyResult>) -> Self {
-        let mut summary = Summary::default();
-        for s in Status::ALL {
-            summary.by_status.insert(s.label().into(), 0);
-        }
-        for st in &studies {
+    /// Gathers studies and counts their roles, statuses and fidelity bands.
+    pub fn new(haltere_version: &str, published_file: &str, mut studies: Vec<StudyResult>) -> Self {
+        let mut summary = Summary {
+            counts: Counts::empty(),
+            ..Summary::default()
+        };
+        for st in &mut studies {
             match st.status {
                 StudyStatus::Ok => summary.studies_ok += 1,
                 StudyStatus::Failed => summary.studies_failed += 1,
             }
-            let statuses = st
-                .comparisons
-                .iter()
-                .map(|c| c.status)
-                .chain(st.poles.iter().map(|p| p.status));
-            for s in statuses {
-                *summary.by_status.entry(s.label().into()).or_default() += 1;
-            }
+            (st.counts, st.fidelity) = st.tally();
+            summary.counts.merge(&st.counts);
+            summary.fidelity.merge(&st.fidelity);
         }
         Self {
             schema: SCHEMA.into(),

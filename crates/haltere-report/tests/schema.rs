@@ -13,8 +13,19 @@ fn sample() -> Results {
         "1/s",
         -4.0,
         -4.2,
-        Tolerance::CramerRao { std_percent: 4.0 },
+        Tolerance::cramer_rao(4.0),
     ));
+    s.compare(
+        Comparison::new(
+            "group/w",
+            "eq 0",
+            "1/s^2",
+            -4660.6,
+            -4660.0,
+            Tolerance::rel(0.1, "test"),
+        )
+        .calibration_target("hinge offset dz"),
+    );
     s.compare(Comparison::not_reproduced(
         "group/y",
         "eq 0",
@@ -23,7 +34,7 @@ fn sample() -> Results {
         "needs identification",
     ));
     let p = [Complex64::new(-1.0, 2.0), Complex64::new(-1.0, -2.0)];
-    s.compare_poles(PoleComparison::new("poles/z", "eq 0", &p, &p, 0.01));
+    s.compare_poles(PoleComparison::new("poles/z", "eq 0", &p, &p, 0.01, "test").reference_check());
     s.number("extra", 3.5);
     s.figure("poles", "caption", "<svg></svg>".into());
     let failed = StudyResult::failed("ch9-broken", "Broken", 9, "no such vehicle".into());
@@ -51,14 +62,16 @@ fn field_names_are_the_documented_ones() {
         ]
     );
     assert_eq!(v["schema"], "haltere-results");
-    assert_eq!(v["schema_version"], 1);
+    assert_eq!(v["schema_version"], 2);
     let st = &v["studies"][0];
     assert_eq!(
         keys(st),
         [
             "chapter",
             "comparisons",
+            "counts",
             "error",
+            "fidelity",
             "figures",
             "name",
             "notes",
@@ -76,6 +89,7 @@ fn field_names_are_the_documented_ones() {
             "ours",
             "reason",
             "relative_difference",
+            "role",
             "source",
             "status",
             "theirs",
@@ -83,34 +97,71 @@ fn field_names_are_the_documented_ones() {
             "unit"
         ]
     );
+    assert_eq!(st["comparisons"][0]["role"], "computed");
+    assert_eq!(st["comparisons"][1]["role"], "calibration_target");
+    assert_eq!(
+        keys(&st["comparisons"][0]["tolerance"]),
+        ["basis", "kind", "std_percent"]
+    );
     assert_eq!(st["comparisons"][0]["key"], "ch0-demo/group/x");
     assert_eq!(st["comparisons"][0]["status"], "matches");
     assert_eq!(st["comparisons"][0]["tolerance"]["kind"], "cramer_rao");
-    assert_eq!(st["comparisons"][1]["status"], "not_reproduced");
-    assert!(st["comparisons"][1]["ours"].is_null());
+    assert_eq!(st["comparisons"][2]["status"], "not_reproduced");
+    assert!(st["comparisons"][2]["ours"].is_null());
     assert_eq!(
         keys(&st["poles"][0]),
         [
             "key",
-            "nearest_relative_distance",
+            "magnitude_ratio",
+            "matched",
             "ours",
             "ours_counts",
             "reason",
+            "relative_distance",
+            "role",
             "source",
             "status",
             "theirs",
             "theirs_counts",
+            "tolerance_basis",
             "tolerance_rel"
         ]
     );
+    assert_eq!(st["poles"][0]["role"], "reference_check");
     assert_eq!(st["poles"][0]["ours_counts"]["stable_complex"], 2);
     assert_eq!(st["numbers"]["ch0-demo/extra"], 3.5);
     assert_eq!(keys(&st["figures"][0]), ["caption", "file"]);
     assert_eq!(st["figures"][0]["file"], "ch0-demo-poles.svg");
     assert_eq!(v["studies"][1]["status"], "failed");
     assert_eq!(v["summary"]["studies_failed"], 1);
-    assert_eq!(v["summary"]["by_status"]["matches"], 2);
-    assert_eq!(v["summary"]["by_status"]["not reproduced"], 1);
+    let counts = &v["summary"]["counts"];
+    assert_eq!(counts["computed"]["matches"], 1);
+    assert_eq!(counts["computed"]["not_reproduced"], 1);
+    assert_eq!(counts["computed"]["magnitude_differs"], 0);
+    assert_eq!(counts["calibration_target"]["matches"], 1);
+    assert_eq!(counts["reference_check"]["matches"], 1);
+    assert_eq!(
+        keys(counts),
+        ["calibration_target", "computed", "reference_check"]
+    );
+    let fid = &v["summary"]["fidelity"];
+    assert_eq!(
+        keys(fid),
+        [
+            "beyond_2x",
+            "not_reproduced",
+            "opposite_sign",
+            "total",
+            "within_25_percent",
+            "within_2x",
+            "within_tolerance"
+        ]
+    );
+    // computed numbers only: the calibration target is not counted
+    assert_eq!(fid["total"], 2);
+    assert_eq!(fid["within_tolerance"], 1);
+    assert_eq!(fid["not_reproduced"], 1);
+    assert_eq!(st["fidelity"], *fid);
 }
 
 #[test]
@@ -127,9 +178,10 @@ fn round_trip_is_lossless_and_deterministic() {
 }
 
 /// A run with numbers that do not exist (the NaN Cramer-Rao bound of an unidentifiable
-/// parameter, a NaN published value, a pole set of ours that is empty, so its nearest
+/// parameter, a NaN published value, a pole set of ours that is empty, so its matched
 /// distances are infinite) writes a file that reads back as its own schema: the NaN number
-/// is absent from `numbers`, the other non-finite values are `null` and come back as NaN.
+/// is absent from `numbers`, the other non-finite values are named (`"nan"`, `"inf"`) and
+/// come back as they were.
 #[test]
 fn non_finite_values_read_back() {
     let mut s = StudyResult::new("ch4-id", "Identification", 4);
@@ -144,9 +196,7 @@ fn non_finite_values_read_back() {
         "1/s",
         f64::NAN,
         f64::NAN,
-        Tolerance::CramerRao {
-            std_percent: f64::NAN,
-        },
+        Tolerance::cramer_rao(f64::NAN),
     ));
     let theirs = [Complex64::new(-1.0, 0.0)];
     s.compare_poles(PoleComparison::new(
@@ -155,6 +205,7 @@ fn non_finite_values_read_back() {
         &[],
         &theirs,
         0.01,
+        "test",
     ));
     let r = Results::new("0.1.0", "embedded", vec![s]);
     let text = r.to_json_string();
@@ -165,15 +216,20 @@ fn non_finite_values_read_back() {
         ["ch4-id/Lp/linearized"],
         "{text}"
     );
-    assert!(v["studies"][0]["comparisons"][0]["theirs"].is_null());
-    assert!(v["studies"][0]["poles"][0]["nearest_relative_distance"][0].is_null());
+    assert_eq!(v["studies"][0]["comparisons"][0]["theirs"], "nan");
+    assert!(v["studies"][0]["comparisons"][0]["ours"].is_null());
+    assert_eq!(
+        v["studies"][0]["comparisons"][0]["status"],
+        "not_reproduced"
+    );
+    assert_eq!(v["studies"][0]["poles"][0]["relative_distance"][0], "inf");
     let back = Results::from_json_str(&text, "results.json").expect("reads back");
     let st = &back.studies[0];
     assert_eq!(st.numbers.len(), 1);
     assert_eq!(st.numbers["ch4-id/Lp/linearized"], -2.5);
     assert!(st.comparisons[0].theirs.is_nan());
     assert_eq!(st.comparisons[0].ours, None);
-    assert!(st.poles[0].nearest_relative_distance[0].is_nan());
+    assert!(st.poles[0].relative_distance[0].is_infinite());
     assert_eq!(back.to_json_string(), text);
 }
 
@@ -181,11 +237,11 @@ fn non_finite_values_read_back() {
 fn another_schema_is_refused_by_name() {
     let text = sample()
         .to_json_string()
-        .replace("\"schema_version\": 1", "\"schema_version\": 7");
+        .replace("\"schema_version\": 2", "\"schema_version\": 7");
     let e = Results::from_json_str(&text, "old.json")
         .unwrap_err()
         .to_string();
-    assert_eq!(e, "old.json: schema_version = 7, this program reads 1");
+    assert_eq!(e, "old.json: schema_version = 7, this program reads 2");
     let e = Results::from_json_str("{\"schema\": 3}", "x.json")
         .unwrap_err()
         .to_string();

@@ -33,11 +33,12 @@ pub fn comparison_table(results: &Results) -> String {
     let mut o = String::new();
     outln!(
         o,
-        "{:<64} {:>11} {:>11} {:>8}  status",
+        "{:<64} {:>11} {:>11} {:>8}  {:<18} status",
         "key",
         "ours",
         "published",
-        "diff"
+        "diff",
+        "role"
     );
     for st in &results.studies {
         for c in &st.comparisons {
@@ -47,11 +48,12 @@ pub fn comparison_table(results: &Results) -> String {
                 .unwrap_or_else(|| "-".into());
             out!(
                 o,
-                "{:<64} {:>11} {:>11} {:>8}  {}",
+                "{:<64} {:>11} {:>11} {:>8}  {:<18} {}",
                 c.key,
                 fmt_num(c.ours),
                 fmt_num(Some(c.theirs)),
                 rel,
+                c.role.label(),
                 c.status.label()
             );
             if c.status == Status::NotReproduced
@@ -62,18 +64,19 @@ pub fn comparison_table(results: &Results) -> String {
             outln!(o);
         }
         for p in &st.poles {
-            let worst = p
-                .nearest_relative_distance
-                .iter()
-                .copied()
-                .fold(0.0, f64::max);
+            let worst = p.worst_distance();
             outln!(
                 o,
-                "{:<64} {:>11} {:>11} {:>8}  {}",
+                "{:<64} {:>11} {:>11} {:>8}  {:<18} {}",
                 p.key,
                 "poles",
                 "poles",
-                format!("{:.1}%", 100.0 * worst),
+                if worst.is_finite() {
+                    format!("{:.1}%", 100.0 * worst)
+                } else {
+                    "unmatched".into()
+                },
+                p.role.label(),
                 p.status.label()
             );
         }

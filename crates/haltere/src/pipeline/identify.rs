@@ -9,7 +9,6 @@ use crate::pipeline::sweeps::Flown;
 use anyhow::{Context, Result, anyhow, bail};
 use haltere_lti::StateSpace;
 use haltere_lti::uncertainty::{Matrix, Parameter, pole_spread};
-use haltere_report::plot::{Mark, Plot, Series};
 use haltere_sysid::fit::{FitResult, TfData};
 use haltere_sysid::frf::{self, Frf};
 use haltere_sysid::identify::Settings;
@@ -269,13 +268,13 @@ pub fn bode_data(frf: &Frf, fit: &FitResult, o: usize, i: usize) -> Vec<BodePoin
         .collect()
 }
 
-/// Bode figures (magnitude, phase, coherence over log10 frequency) of one pair: the measured
-/// composite response at every grid point with coherence of at least 0.3 against the
-/// identified model. Returns `(magnitude, phase, coherence)` SVGs.
+/// The Bode figure of one pair in CIFER's layout (magnitude, phase and coherence stacked on
+/// one log-frequency axis in Hz): the measured composite response at every grid point with
+/// coherence of at least 0.3 against the identified model (with its delay).
 ///
 /// # Errors
-/// Unknown names, drawing errors.
-pub fn bode(id: &Identified, output: &str, input: &str, title: &str) -> Result<[String; 3]> {
+/// Unknown names, a model pole on the frequency axis, drawing errors.
+pub fn bode(id: &Identified, output: &str, input: &str, title: &str) -> Result<String> {
     let s = &id.structure;
     let o = s
         .outputs
@@ -283,52 +282,49 @@ pub fn bode(id: &Identified, output: &str, input: &str, title: &str) -> Result<[
         .position(|x| x == output)
         .with_context(|| format!("no output {output}"))?;
     let i = input_col(&id.fit.model, input)?;
-    let mut mag = Vec::new();
-    let mut ph = Vec::new();
-    let mut coh = Vec::new();
-    let mut mag_fit = Vec::new();
-    let mut ph_fit = Vec::new();
-    for p in bode_data(&id.frf, &id.fit, o, i) {
-        let x = p.freq_hz.log10();
-        coh.push((x, p.coherence));
-        let model_h = p.model.with_context(|| {
-            format!(
-                "{title}: the identified model has a pole at {} Hz",
-                p.freq_hz
-            )
-        })?;
-        mag_fit.push((x, 20.0 * model_h.norm().log10()));
-        ph_fit.push((x, model_h.arg().to_degrees()));
-        if p.coherence >= 0.3 {
-            let h = p.measured;
-            mag.push((x, 20.0 * h.norm().log10()));
-            ph.push((x, h.arg().to_degrees()));
+    let db_deg = |h: Complex64| (20.0 * h.norm().log10(), h.arg().to_degrees());
+    let samples = bode_data(&id.frf, &id.fit, o, i)
+        .into_iter()
+        .map(|p| {
+            let model = p.model.with_context(|| {
+                format!(
+                    "{title}: the identified model has a pole at {} Hz",
+                    p.freq_hz
+                )
+            })?;
+            Ok(haltere_report::plot::BodeSample {
+                freq_hz: p.freq_hz,
+                measured: (p.coherence >= 0.3).then(|| db_deg(p.measured)),
+                model: Some(db_deg(model)),
+                coherence: p.coherence,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    // The model's unit, else that of haltere's signal of the same name.
+    let unit = |name: &str| {
+        let u = id.fit.model.unit(name);
+        if !u.is_empty() {
+            return u.to_string();
         }
-    }
-    let xl = "log10 f (f in Hz)";
-    let draw = |p: Plot| {
-        p.to_svg(480, 300)
-            .map_err(|e| anyhow!("drawing {title}: {e}"))
+        match name {
+            "u" | "v" | "w" => "m/s",
+            "p" | "q" | "r" => "rad/s",
+            "phi" | "theta" | "psi" => "rad",
+            "f" => "Hz",
+            "Phi" | "beta" | "phi_off" | "u_d" | "Phi_d" | "beta_d" | "phi_off_d" => "rad",
+            _ => "SI",
+        }
+        .to_string()
     };
-    Ok([
-        draw(
-            Plot::new(&format!("{title}: magnitude"), xl, "|H| (dB, SI units)")
-                .with(Series::new("measured (composite)", mag, Mark::Dot))
-                .with(Series::new("identified", mag_fit, Mark::Line)),
-        )?,
-        draw(
-            Plot::new(&format!("{title}: phase"), xl, "phase (deg)")
-                .with(Series::new("measured (composite)", ph, Mark::Dot))
-                .with(Series::new("identified", ph_fit, Mark::Line)),
-        )?,
-        draw(
-            Plot::new(&format!("{title}: coherence"), xl, "partial coherence").with(Series::new(
-                "gamma^2",
-                coh,
-                Mark::Line,
-            )),
-        )?,
-    ])
+    let plot = haltere_report::plot::Bode {
+        title: title.to_string(),
+        magnitude_unit: format!("dB re 1 ({})/({})", unit(output), unit(input)),
+        measured_label: "measured, composite (coherence >= 0.3)".into(),
+        model_label: "identified model".into(),
+        samples,
+    };
+    plot.to_svg(560, 520)
+        .map_err(|e| anyhow!("drawing {title}: {e}"))
 }
 
 /// Nominal poles, the Monte Carlo cloud as plot points, and the fraction of draws that keep

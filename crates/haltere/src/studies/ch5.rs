@@ -53,6 +53,17 @@ fn loads(
     ])
 }
 
+/// The unit of a Table 5.1 derivative `Xu`, ..., `Mq`: loads per unit mass (X, Z, in m/s^2)
+/// or inertia (M, in rad/s^2) over the perturbation (u, w in m/s; q in rad/s).
+fn unit_of(name: &str) -> &'static str {
+    match (name.starts_with('M'), name.ends_with('q')) {
+        (false, false) => "1/s",
+        (false, true) => "m/(s rad)",
+        (true, false) => "rad/(m s)",
+        (true, true) => "1/s",
+    }
+}
+
 /// Least-squares slope of y on x.
 pub fn regression_slope(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;
@@ -151,24 +162,34 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     for (i, name) in names.iter().enumerate() {
         r.number(&format!("finite_difference/{name}"), fd[i]);
         r.number(&format!("regression/{name}"), reg[i]);
-        // Floor for published zeros: 1 % of the largest entry of the same load (X, Z or M)
-        // in that column.
-        let load = &name[..1];
+        let unit = unit_of(name);
+        // Floor for a published zero only: 1 % of the largest entry of the same column with
+        // the same unit (a scale for "zero" in the entry's own unit).
         let floor = |col: &[f64]| {
             0.01 * names
                 .iter()
                 .zip(col)
-                .filter(|(n, _)| n.starts_with(load))
+                .filter(|(n, _)| unit_of(n) == unit)
                 .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
+        };
+        let tol = |col: &[f64]| {
+            Tolerance::rel(
+                0.10,
+                "10 %, a stated tolerance: Table 5.1 prints no uncertainty",
+            )
+            .with_zero_floor(
+                floor(col),
+                "1 % of the column's largest entry of the same unit",
+            )
         };
         r.compare(
             Comparison::new(
                 format!("quasi_steady/{name}"),
                 "Table 5.1 (quasi-steady)",
-                "SI per unit mass or inertia",
+                unit,
                 fd[i],
                 qs[i],
-                Tolerance::Relative { rel: 0.10, abs: floor(&qs) },
+                tol(&qs),
             )
             .because("the chapter's pitch program (alpha_max 45 deg, zeta 66 deg) and vehicle parameters are not all in the vehicle file"),
         );
@@ -176,10 +197,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             Comparison::new(
                 format!("cfd/{name}"),
                 "Table 5.1 (CFD)",
-                "SI per unit mass or inertia",
+                unit,
                 fd[i],
                 cfd[i],
-                Tolerance::Relative { rel: 0.10, abs: floor(&cfd) },
+                tol(&cfd),
             )
             .because("quasi-steady blade elements omit wake capture, rotational lift and added mass, which the CFD resolves"),
         );
@@ -194,7 +215,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "Table 5.1, Fig 5.6",
             &ours_ev,
             &qs_ev,
-            0.10,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
         )
         .because("from the derivative differences above"),
     );
@@ -204,7 +226,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "Table 5.1, Fig 5.6",
             &ours_ev,
             &cfd_ev,
-            0.10,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
         )
         .because("quasi-steady against CFD derivatives"),
     );

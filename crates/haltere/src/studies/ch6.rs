@@ -70,18 +70,24 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let sec = "feedback_variation";
     let modeled = num(doc, sec, "cfd_unstable_real_part_modeled_gain")?;
     let bare_re = ss.poles()?.first().map(|z| z.re).unwrap_or(f64::NAN);
+    let bare_pub = num(doc, sec, "cfd_unstable_real_part_bare")?;
     r.compare(
         Comparison::new(
             "cfd/unstable_real_part_bare",
             "sec 6.2",
             "1/s",
             bare_re,
-            num(doc, sec, "cfd_unstable_real_part_bare")?,
-            Tolerance::rel(0.02),
+            bare_pub,
+            Tolerance::rel(
+                0.02,
+                "2 %: Table 5.1's CFD derivatives are printed to 3-4 significant figures",
+            ),
         )
-        .because(
-            "Table 5.1's CFD derivatives are rounded; the dissertation's CFD matrix gave 12.1",
-        ),
+        .reference_check()
+        .because(format!(
+            "Table 5.1's rounded CFD derivatives through our code give {bare_re:.2}; the \
+             dissertation's CFD matrix gave {bare_pub}"
+        )),
     );
     let k0 = gain_for_real_part(&ss, &kc, modeled, 0.0, 0.05, 500)?;
     let k_marginal = gain_for_real_part(&ss, &kc, 0.0, 0.0, 0.05, 500)?;
@@ -108,11 +114,17 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 "",
                 sol.gain / k0.gain,
                 theirs,
-                Tolerance::rel(0.03),
+                Tolerance::rel(
+                    0.03,
+                    "3 %: the reference gain is fixed by Re = +3.5 printed to 0.1 (0.8 % in k), \
+                     and the bare matrix differs from the text's by ~7 % in Re",
+                ),
             )
-            .because(
-                "Table 5.1's rounded CFD derivatives give a bare unstable pole of 11.3, not 12.1",
-            ),
+            .reference_check()
+            .because(format!(
+                "published derivatives through our root-locus code; Table 5.1's rounded CFD \
+                 derivatives give a bare unstable pole of {bare_re:.1}, not {bare_pub}"
+            )),
         );
     }
 
@@ -138,8 +150,15 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let mpoles = poles(doc, fsec, "male_poles")?;
     let ours = flat.poles()?;
     r.compare_poles(
-        PoleComparison::new("poles/female_ours_bare_vs_published", "Fig 6.4", &ours, &fpoles, 0.10)
-            .because("ours is the bare airframe; the published female model is identified with the halteres on"),
+        PoleComparison::new(
+            "poles/female_ours_bare_vs_published",
+            "Fig 6.4",
+            &ours,
+            &fpoles,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
+        )
+        .because("ours is the bare airframe; the published female model is identified with the halteres on"),
     );
     r.figure(
         "female-poles",
@@ -189,26 +208,19 @@ pub fn female_vs_male(
     let mut published = BTreeMap::new();
     for (name, ..) in TABLE_4_2 {
         let (v, cr) = cr_entry(doc, fsec, "table_6_1", name)?;
-        published.insert(
-            name,
-            (v, Tolerance::CramerRao { std_percent: cr }, "Table 6.1"),
-        );
+        published.insert(name, (v, Tolerance::cramer_rao(cr), "Table 6.1"));
     }
     let fpoles = poles(doc, fsec, "poles")?;
     let mpoles = poles(doc, fsec, "male_poles")?;
     let (fid, mid) = match (&f.coupled, &m.coupled) {
         (Ok(a), Ok(b)) => (a, b),
         (Err(e), _) | (_, Err(e)) => {
-            r.compare(Comparison::not_reproduced(
-                "identified/female_coupled/Lp",
-                "Table 6.1",
-                "",
-                published["Lp"].0,
-                format!("identification failed: {e:#}"),
-            ));
+            crate::studies::lateral::failed_model(r, "identified/female_coupled", &published, e);
             return Ok(());
         }
     };
+    let male_sec = "hover_lateral_haltere_on";
+    let male_l_phi_d = cr_entry(doc, male_sec, "table_4_2", "L_Phi_d")?.0;
     report_model(
         r,
         "identified/female_coupled",
@@ -216,11 +228,13 @@ pub fn female_vs_male(
         &f.start,
         &coupled_free(),
         &published,
-        &|name: &str| match name {
-            "L_Phi_d" => "Table 6.1's female L_Phi_d (-341) is 36 times below the male's; ours \
-                          scales with our female wing and inertia like the male's"
-                .to_string(),
-            _ => lateral_reason(name),
+        &|name: &str, ours: f64, theirs: f64| match name {
+            "L_Phi_d" => format!(
+                "Table 6.1's female L_Phi_d ({theirs}) is {:.0} times below the male's \
+                 ({male_l_phi_d}); ours scales with our female wing and inertia like the male's",
+                male_l_phi_d / theirs
+            ),
+            _ => lateral_reason(name, ours, theirs),
         },
     )?;
     let fe = fid.fit.model.poles()?;
@@ -230,51 +244,75 @@ pub fn female_vs_male(
         r.number(&format!("identified/female_coupled/poles/{k}/im"), z.im);
     }
     r.compare_poles(
-        PoleComparison::new("poles/identified_female", "Fig 6.4", &fe, &fpoles, 0.10).because(
+        PoleComparison::new(
+            "poles/identified_female",
+            "Fig 6.4",
+            &fe,
+            &fpoles,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
+        )
+        .because(
             "our bare airframe (identified from the wings' total input) against the published \
              haltere-on female model",
         ),
     );
     let nr = |id: &Identified| id.param("Nr").map_or(-1.0, |q| q.value);
-    if let (Some((fo, fy)), Some((mo, my)), Some((po_f, py_f)), Some((po_m, py_m))) = (
-        osc_and_yaw(&fe, nr(fid)),
-        osc_and_yaw(&me, nr(mid)),
-        osc_and_yaw(&fpoles, num(doc, fsec, "table_6_1.Nr").unwrap_or(-70.55)),
-        osc_and_yaw(&mpoles, -73.0),
+    let published_shift = match (
+        osc_and_yaw(&fpoles, cr_entry(doc, fsec, "table_6_1", "Nr")?.0),
+        osc_and_yaw(&mpoles, cr_entry(doc, male_sec, "table_4_2", "Nr")?.0),
     ) {
-        for (key, ours, theirs, why) in [
-            (
-                "shift/oscillatory_re",
-                fo.re - mo.re,
-                po_f.re - po_m.re,
-                "our roll-sideslip oscillation is the bare airframe's (unstable); the published \
-                 one has the haltere roll loop",
-            ),
-            (
-                "shift/oscillatory_im",
-                fo.im - mo.im,
-                po_f.im - po_m.im,
-                "the oscillation frequency follows Lv and the roll inertia of our vehicle files",
-            ),
-            (
-                "shift/yaw",
-                fy - my,
-                py_f - py_m,
-                "our yaw subsidence is the blade-element yaw damping, about 4 times the published",
-            ),
-        ] {
-            r.compare(
-                Comparison::new(
-                    key,
-                    "Fig 6.4, Table 6.1",
-                    "1/s",
-                    ours,
-                    theirs,
-                    Tolerance::Relative { rel: 0.2, abs: 0.2 },
-                )
-                .because(why),
-            );
+        (Some((po_f, py_f)), Some((po_m, py_m))) => {
+            [po_f.re - po_m.re, po_f.im - po_m.im, py_f - py_m]
         }
+        _ => anyhow::bail!(
+            "[{fsec}] poles and male_poles need an oscillatory pair and a real yaw pole each"
+        ),
+    };
+    let ours_shift = match (osc_and_yaw(&fe, nr(fid)), osc_and_yaw(&me, nr(mid))) {
+        (Some((fo, fy)), Some((mo, my))) => Some([fo.re - mo.re, fo.im - mo.im, fy - my]),
+        _ => None,
+    };
+    let keys = ["shift/oscillatory_re", "shift/oscillatory_im", "shift/yaw"];
+    for (k, key) in keys.iter().enumerate() {
+        let theirs = published_shift[k];
+        let Some(ours) = ours_shift.map(|o| o[k]) else {
+            r.compare(Comparison::not_reproduced(
+                *key,
+                "Fig 6.4, Table 6.1",
+                "1/s",
+                theirs,
+                "our identified female or male poles have no oscillatory pair and real yaw pole",
+            ));
+            continue;
+        };
+        let why = match k {
+            0 => "our roll-sideslip oscillation is the bare airframe's (unstable); the published \
+                  one has the haltere roll loop"
+                .to_string(),
+            1 => "the oscillation frequency follows Lv and the roll inertia of our vehicle files"
+                .to_string(),
+            _ => format!(
+                "our yaw subsidence is the blade-element yaw damping; the shift is {:.1} times \
+                 the published",
+                ours / theirs
+            ),
+        };
+        r.compare(
+            Comparison::new(
+                *key,
+                "Fig 6.4, Table 6.1",
+                "1/s",
+                ours,
+                theirs,
+                Tolerance::rel(
+                    0.2,
+                    "20 %: a difference of two identified poles, each with its own spread",
+                )
+                .with_zero_floor(0.2, "0.2 1/s, the printed resolution of the poles"),
+            )
+            .because(why),
+        );
     }
     r.figure(
         "identified-female-poles",

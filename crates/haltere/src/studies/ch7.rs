@@ -79,6 +79,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             .into(),
     );
 
+    // Our model against Table 7.1: a stated 10 % (the measures are printed to 4 figures;
+    // the tolerance is a judgement, not a bound).
+    const OURS_REL: f64 = 0.10;
+    const OURS_BASIS: &str = "10 %, a stated tolerance: Table 7.1 prints no uncertainty";
     let sec = "reachability";
     let mut plot = Plot::new(
         "Reachable sets on (u, q), unit input energy in deg",
@@ -103,7 +107,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                         "deg-scaled",
                         re.det_sqrt_gramian,
                         det_t,
-                        Tolerance::rel(0.10),
+                        Tolerance::rel(OURS_REL, OURS_BASIS),
                     )
                     .because(why),
                 );
@@ -114,7 +118,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                         "deg-scaled",
                         re.frobenius_sqrt_gramian,
                         fro_t,
-                        Tolerance::rel(0.10),
+                        Tolerance::rel(OURS_REL, OURS_BASIS),
                     )
                     .because(why),
                 );
@@ -126,35 +130,74 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             }
             None => {
                 let why = c.reachability_error.clone().unwrap_or_default();
-                r.compare(Comparison::not_reproduced(
-                    format!("ours/{combo}/det_sqrt_gramian"),
-                    "Table 7.1",
-                    "deg-scaled",
-                    det_t,
-                    format!("no gramian: {why}"),
-                ));
+                for (measure, theirs) in [
+                    ("det_sqrt_gramian", det_t),
+                    ("frobenius_sqrt_gramian", fro_t),
+                ] {
+                    r.compare(Comparison::not_reproduced(
+                        format!("ours/{combo}/{measure}"),
+                        "Table 7.1",
+                        "deg-scaled",
+                        theirs,
+                        format!("no gramian: {why}"),
+                    ));
+                }
             }
         }
         if combo == "u1" {
             let pc = combination(&published, &STATES, &inputs)?;
+            let printed = || {
+                Tolerance::rel(
+                    0.001,
+                    "printed to 0.01 on 5.87 and 17.04: half a unit of the last digit, 0.1 %",
+                )
+            };
+            let why = "the published haltere-on matrices (inputs in deg) through our gramian code";
+            if pc.reachability.is_none() {
+                for (measure, theirs) in [
+                    ("det_sqrt_gramian", det_t),
+                    ("frobenius_sqrt_gramian", fro_t),
+                ] {
+                    r.compare(
+                        Comparison::not_reproduced(
+                            format!("published/u1/{measure}"),
+                            "Table 7.1",
+                            "deg-scaled",
+                            theirs,
+                            format!(
+                                "no gramian of the published model: {}",
+                                pc.reachability_error.clone().unwrap_or_default()
+                            ),
+                        )
+                        .reference_check(),
+                    );
+                }
+            }
             if let Some(re) = &pc.reachability {
-                // Printed to 0.01 on 5.87 and 17.04: half a unit of the last digit, 0.1 %.
-                r.compare(Comparison::new(
-                    "published/u1/det_sqrt_gramian",
-                    "Table 7.1",
-                    "deg-scaled",
-                    re.det_sqrt_gramian,
-                    det_t,
-                    Tolerance::rel(0.001),
-                ));
-                r.compare(Comparison::new(
-                    "published/u1/frobenius_sqrt_gramian",
-                    "Table 7.1",
-                    "deg-scaled",
-                    re.frobenius_sqrt_gramian,
-                    fro_t,
-                    Tolerance::rel(0.001),
-                ));
+                r.compare(
+                    Comparison::new(
+                        "published/u1/det_sqrt_gramian",
+                        "Table 7.1",
+                        "deg-scaled",
+                        re.det_sqrt_gramian,
+                        det_t,
+                        printed(),
+                    )
+                    .reference_check()
+                    .because(why),
+                );
+                r.compare(
+                    Comparison::new(
+                        "published/u1/frobenius_sqrt_gramian",
+                        "Table 7.1",
+                        "deg-scaled",
+                        re.frobenius_sqrt_gramian,
+                        fro_t,
+                        printed(),
+                    )
+                    .reference_check()
+                    .because(why),
+                );
                 plot.series.push(Series::new(
                     "published model u1",
                     ellipse(&re.gramian),
@@ -162,13 +205,21 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 ));
             }
         } else {
-            r.compare(Comparison::not_reproduced(
-                format!("published/{combo}/det_sqrt_gramian"),
-                "Table 7.1",
-                "deg-scaled",
-                det_t,
-                "the u_d column of the published B is not printed",
-            ));
+            for (measure, theirs) in [
+                ("det_sqrt_gramian", det_t),
+                ("frobenius_sqrt_gramian", fro_t),
+            ] {
+                r.compare(
+                    Comparison::not_reproduced(
+                        format!("published/{combo}/{measure}"),
+                        "Table 7.1",
+                        "deg-scaled",
+                        theirs,
+                        "the u_d column of the published B is not printed",
+                    )
+                    .reference_check(),
+                );
+            }
         }
     }
     r.figure(

@@ -9,6 +9,13 @@ use num_complex::Complex64;
 
 use crate::studies::Params;
 
+/// Pole sets of our models against published ones: a 10 % distance, of the order of the
+/// published Cramer-Rao deviations of the A entries (3.6-9.1 %, Table 3.5).
+pub const POLE_REL: f64 = 0.10;
+/// Where [`POLE_REL`] comes from.
+pub const POLE_BASIS: &str = "10 % distance, of the order of the published Cramer-Rao deviations \
+     of the A entries (3.6-9.1 %, Table 3.5)";
+
 /// Averaging settings with the study's overrides.
 pub fn settings(p: &Params) -> AverageSettings {
     let mut s = AverageSettings::default();

@@ -57,7 +57,7 @@ pub fn compare_lateral(
                 },
                 ours.entry(row, col)?,
                 theirs,
-                Tolerance::CramerRao { std_percent: cr },
+                Tolerance::cramer_rao(cr),
             )
             .because(
                 "quasi-steady stroke-averaged bare-airframe derivative against one identified with \
@@ -258,18 +258,54 @@ pub fn identify_lateral(
     })
 }
 
+/// The published entries a model is compared with: `name -> (value, tolerance, source)`.
+pub type PublishedEntries<'a> = BTreeMap<&'a str, (f64, Tolerance, &'a str)>;
+
+/// Why one of our derivatives differs: `(name, ours, theirs) -> reason`, formatted from the
+/// run's numbers.
+pub type Reason<'a> = dyn Fn(&str, f64, f64) -> String + 'a;
+
+/// One not-reproduced row per published entry of a model whose fit failed.
+pub fn failed_model(
+    r: &mut StudyResult,
+    group: &str,
+    published: &PublishedEntries<'_>,
+    e: &anyhow::Error,
+) {
+    for (name, (theirs, _, source)) in published {
+        r.compare(Comparison::not_reproduced(
+            format!("{group}/{name}"),
+            *source,
+            "SI, rad",
+            *theirs,
+            format!("identification failed: {e:#}"),
+        ));
+    }
+}
+
 /// Records an identified model's parameters (dissertation sign), bounds and our starting
-/// (linearized, roll loop closed) values; compares those in `published` (`name ->
-/// (value, tolerance, source)`).
+/// (linearized, roll loop closed) values; compares those in `published`. A published entry
+/// the fit does not return is a not-reproduced row, never left out.
 pub fn report_model(
     r: &mut StudyResult,
     group: &str,
     id: &Identified,
     start: &StateSpace,
     free: &[(&str, &str, &str)],
-    published: &BTreeMap<&str, (f64, Tolerance, &str)>,
-    why: &dyn Fn(&str) -> String,
+    published: &PublishedEntries<'_>,
+    why: &Reason<'_>,
 ) -> Result<()> {
+    for (name, (theirs, _, source)) in published {
+        if !free.iter().any(|(n, ..)| n == name) {
+            r.compare(Comparison::not_reproduced(
+                format!("{group}/{name}"),
+                *source,
+                "SI, rad",
+                *theirs,
+                format!("{name} is not a free parameter of this model's structure"),
+            ));
+        }
+    }
     for (name, row, col) in free {
         let sign = dissertation_sign(col);
         let key = format!("{group}/{name}");
@@ -289,16 +325,28 @@ pub fn report_model(
                     Some("dropped by structure reduction (past the CIFER guideline), fixed at 0"),
                 )
             }
-            None => continue,
+            None => {
+                if let Some((theirs, _, source)) = published.get(name) {
+                    r.compare(Comparison::not_reproduced(
+                        &key,
+                        *source,
+                        "SI, rad",
+                        *theirs,
+                        format!("the fit returned no parameter {name}"),
+                    ));
+                }
+                continue;
+            }
         };
         match published.get(name) {
             Some((theirs, tol, source)) => {
                 let reason = match note {
-                    Some(n) => format!("{n}; {}", why(name)),
-                    None => why(name),
+                    Some(n) => format!("{n}; {}", why(name, ours, *theirs)),
+                    None => why(name, ours, *theirs),
                 };
                 r.compare(
-                    Comparison::new(&key, *source, "SI, rad", ours, *theirs, *tol).because(reason),
+                    Comparison::new(&key, *source, "SI, rad", ours, *theirs, tol.clone())
+                        .because(reason),
                 );
             }
             None => r.number(&key, ours),
@@ -316,11 +364,13 @@ pub fn report_model(
 }
 
 /// Why our lateral derivative differs from the published one.
-pub fn lateral_reason(name: &str) -> String {
+pub fn lateral_reason(name: &str, ours: f64, theirs: f64) -> String {
     match name {
-        "Nr" => "our blade-element yaw damping (the flapping counter-torque) follows our wing \
-                 and inertia; it is about 4 times the dissertation's identified value"
-            .into(),
+        "Nr" => format!(
+            "our blade-element yaw damping (the flapping counter-torque) follows our wing and \
+             inertia; it is {:.1} times the dissertation's identified value",
+            ours / theirs
+        ),
         "N_beta_d" => "our differential stroke-plane yaw control follows our vehicle file's \
                        hinge geometry and inertia, which the dissertation only partly states"
             .into(),
@@ -341,7 +391,7 @@ pub fn lateral_reason(name: &str) -> String {
     }
 }
 
-/// Bode magnitude/phase/coherence figures of the pairs.
+/// Bode figures (magnitude, phase and coherence stacked) of the pairs.
 pub fn bode_figures(
     r: &mut StudyResult,
     id: &Identified,
@@ -349,22 +399,13 @@ pub fn bode_figures(
     what: &str,
 ) -> Result<()> {
     for (o, i) in pairs {
-        let [m, ph, c] = bode(id, o, i, &format!("{o}/{i}, {what}"))?;
-        let stem = format!("bode-{}-{o}-{i}", what.replace([' ', '/'], "-"));
         r.figure(
-            &format!("{stem}-magnitude"),
-            &format!("{o}/{i} magnitude ({what} model): composite measured response against the identified model."),
-            m,
-        );
-        r.figure(
-            &format!("{stem}-phase"),
-            &format!("{o}/{i} phase ({what} model)."),
-            ph,
-        );
-        r.figure(
-            &format!("{stem}-coherence"),
-            &format!("{o}/{i} partial coherence ({what} model)."),
-            c,
+            &format!("bode-{}-{o}-{i}", what.replace([' ', '/'], "-")),
+            &format!(
+                "{o}/{i} ({what} model): magnitude, phase and partial coherence of the composite \
+                 measured response against the identified model."
+            ),
+            bode(id, o, i, &format!("{o}/{i}, {what}"))?,
         );
     }
     Ok(())

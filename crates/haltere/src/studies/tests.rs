@@ -3,7 +3,7 @@
 //! appears, keys are unique, and a broken study fails alone.
 
 use super::*;
-use haltere_report::{Results, Status};
+use haltere_report::{Results, Role, Status};
 
 fn short(name: &str) -> StudyFile {
     let mut s = StudyFile::load(name).expect("embedded");
@@ -41,20 +41,34 @@ fn run(name: &str) -> haltere_report::StudyResult {
     assert_eq!(keys.len(), n, "{name}: duplicate keys");
     for c in &r.comparisons {
         assert!(c.key.starts_with(&format!("{name}/")), "{}", c.key);
-        if c.status != Status::Matches {
+        // Reasons are kept on every status, and every tolerance says where it comes from.
+        assert!(
+            c.reason.as_deref().is_some_and(|s| !s.is_empty()),
+            "{}: no reason",
+            c.key
+        );
+        assert!(
+            !c.tolerance.basis().is_empty(),
+            "{}: no tolerance basis",
+            c.key
+        );
+        if c.role == haltere_report::Role::CalibrationTarget {
             assert!(
-                c.reason.is_some() || c.status == Status::SameSign || c.status == Status::Differs,
-                "{}",
+                c.reason
+                    .as_deref()
+                    .is_some_and(|s| s.contains("calibration target: the vehicle's")),
+                "{}: a calibration target names its parameter",
                 c.key
             );
         }
-        if c.status == Status::NotReproduced {
-            assert!(
-                c.reason.is_some(),
-                "{}: not reproduced without a reason",
-                c.key
-            );
-        }
+    }
+    for p in &r.poles {
+        assert!(
+            !p.tolerance_basis.is_empty(),
+            "{}: no tolerance basis",
+            p.key
+        );
+        assert!(p.reason.is_some(), "{}: no reason", p.key);
     }
     r
 }
@@ -94,7 +108,7 @@ fn ch3_published_matrix_gives_the_printed_poles_and_every_table_entry_is_compare
     for f in [
         "poles",
         "identified-poles",
-        "bode-q-phi_off-magnitude",
+        "bode-q-phi_off",
         "verification-0-q",
     ] {
         assert!(
@@ -104,6 +118,45 @@ fn ch3_published_matrix_gives_the_printed_poles_and_every_table_entry_is_compare
             "figure {f} missing"
         );
     }
+    // Roles: the closed forms whose published values set dz and Phi0 are calibration
+    // targets; the published model through our margin code is a reference check.
+    assert_eq!(role_of(&r, "analytic/M_beta"), Role::CalibrationTarget);
+    assert_eq!(role_of(&r, "analytic/Z_Phi"), Role::CalibrationTarget);
+    assert_eq!(role_of(&r, "analytic/Z_f"), Role::Computed);
+    assert_eq!(role_of(&r, "haltere_on/Mq"), Role::Computed);
+    assert_eq!(
+        role_of(
+            &r,
+            "handling_qualities/published_model/beta_to_q/phase_margin_deg"
+        ),
+        Role::ReferenceCheck
+    );
+    assert_eq!(
+        role_of(&r, "poles/published_matrix_vs_printed"),
+        Role::ReferenceCheck
+    );
+    // Every printed Table 3.3 entry appears for both models, infinities included: 5 pairs
+    // of 5 columns, less the one "n/a", twice.
+    let hq = r
+        .comparisons
+        .iter()
+        .filter(|c| c.key.contains("/handling_qualities/"))
+        .count();
+    assert_eq!(hq, 2 * (5 * 5 - 1));
+}
+
+fn role_of(r: &haltere_report::StudyResult, key: &str) -> Role {
+    r.poles
+        .iter()
+        .find(|p| p.key.ends_with(key))
+        .map(|p| p.role)
+        .or_else(|| {
+            r.comparisons
+                .iter()
+                .find(|c| c.key.ends_with(key))
+                .map(|c| c.role)
+        })
+        .unwrap_or_else(|| panic!("{key} missing"))
 }
 
 /// Poles `identified/<which>/poles/<k>/{re,im}` of a study's numbers.
@@ -189,6 +242,15 @@ fn ch4_published_decoupled_models_give_eq_4_16() {
     );
     assert_ne!(status_of(&r, "identified/yaw/Nr"), Status::NotReproduced);
     assert_ne!(status_of(&r, "fct/N_r"), Status::NotReproduced);
+    // The wing area was derived from eq 4.5's coefficient.
+    assert_eq!(
+        role_of(&r, "analytic/L_Phi_d_magnitude"),
+        Role::CalibrationTarget
+    );
+    assert_eq!(
+        role_of(&r, "poles/published_decoupled_vs_printed"),
+        Role::ReferenceCheck
+    );
 }
 
 /// The yaw-only model (eq 4.13) identified from the within-stroke simulation agrees with our
@@ -339,13 +401,15 @@ fn ch8_runs_at_the_chosen_speeds() {
         status_of(&r, "poles/published_matrix_vs_printed"),
         Status::Matches
     );
-    assert_eq!(
-        r.comparisons
-            .iter()
-            .filter(|c| c.key.starts_with("ch8-forward/lateral/"))
-            .count(),
-        4
-    );
+    // Four derivatives at each of three published speeds: those at the speeds not flown
+    // are rows without a value of ours, not left out.
+    let lateral: Vec<_> = r
+        .comparisons
+        .iter()
+        .filter(|c| c.key.starts_with("ch8-forward/lateral/"))
+        .collect();
+    assert_eq!(lateral.len(), 12);
+    assert_eq!(lateral.iter().filter(|c| c.ours.is_some()).count(), 4);
     // The flights under the stabilising controller complete, and the identified roll control
     // derivative has our linearization's sign (a positive Phi_d rolls left on both sides).
     let key = "ch8-forward/identified/lateral/roll_control_L_Phi_d/0_m_s";
@@ -420,4 +484,27 @@ fn unknown_keys_and_kinds_are_refused() {
         .is_err()
     );
     assert!(StudyFile::load("no-such-study").is_err());
+}
+
+#[test]
+fn a_failed_fit_gives_one_row_per_published_entry() {
+    use haltere_report::{StudyResult, Tolerance};
+    let mut r = StudyResult::new("x", "x", 0);
+    let mut published = lateral::PublishedEntries::new();
+    published.insert("Lp", (-177.0, Tolerance::cramer_rao(7.1), "Table 4.2"));
+    published.insert("Nr", (-73.0, Tolerance::cramer_rao(9.0), "Table 4.2"));
+    let e = anyhow::anyhow!("the simulation diverged at t = 3 s");
+    lateral::failed_model(&mut r, "identified/coupled", &published, &e);
+    assert_eq!(r.comparisons.len(), 2);
+    for c in &r.comparisons {
+        assert_eq!(c.status, Status::NotReproduced);
+        assert!(
+            c.reason
+                .as_deref()
+                .is_some_and(|s| s.contains("diverged at t = 3 s")),
+            "{c:?}"
+        );
+    }
+    assert_eq!(r.comparisons[0].key, "x/identified/coupled/Lp");
+    assert_eq!(r.comparisons[0].theirs, -177.0);
 }

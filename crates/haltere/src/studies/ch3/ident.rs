@@ -69,26 +69,46 @@ fn ident_entry(ss: &StateSpace, row: &str, col: &str) -> Result<f64> {
     })
 }
 
-/// Why an identified Table 3.5 entry of ours differs from the published one.
-fn reason(name: &str) -> &'static str {
-    match name {
+/// Why an identified Table 3.5 entry of ours differs from the published one, with the
+/// numbers of this run.
+fn reason(name: &str, cx: &Context3<'_>, doc: &toml::Table) -> Result<String> {
+    let v = cx.vehicle;
+    Ok(match name {
         "Mu" | "Mq" | "M_phioff" | "M_beta" => {
-            "our flown haltere loop acts one stroke late through a 40 Hz low-pass, near its \
-             15 Hz crossover; a 4-state model with a static gain absorbs that lag into a pitch \
-             row about twice ours (the bare-airframe fit recovers our linearization), and our \
-             M_phioff is 3.4 times the dissertation's"
+            let sec = "hover_longitudinal_haltere_on";
+            let (m_phioff_pub, _) = cr_entry(doc, sec, "table_3_5", "M_phioff")?;
+            let ours = dissertation_sign("phi_off") * ident_entry(cx.on, "q", "phi_off")?;
+            format!(
+                "our flown haltere loop acts one stroke late through a {:.0} Hz low-pass; a \
+                 4-state model with a static gain absorbs that lag into its pitch row (the \
+                 bare-airframe fit recovers our linearization); our linearized M_phioff is \
+                 {:.1} times the published",
+                v.spec.haltere.band_high_hz,
+                ours / m_phioff_pub
+            )
         }
-        "Xu" => {
-            "our surge damping follows our vehicle file (trim f0 = 251 Hz), not the \
-                 dissertation's partly stated parameters"
+        "Xu" => format!(
+            "our surge damping follows our vehicle file (trim f0 = {:.1} Hz), not the \
+             dissertation's partly stated parameters",
+            cx.trim.inputs.get(Input::F)
+        ),
+        "Zw" | "Z_Phi" => format!(
+            "heave derivatives scale with our trimmed f0 = {:.1} Hz and Phi0 = {:.2} deg (eq 3.26)",
+            cx.trim.inputs.get(Input::F),
+            cx.trim.inputs.get(Input::Phi).to_degrees()
+        ),
+        "X_beta" => {
+            let (theirs, _) =
+                cr_entry(doc, "hover_longitudinal_haltere_on", "table_3_5", "X_beta")?;
+            format!(
+                "our X_beta is the lift tilt (|X_beta| = g); the published one is {:.2} g",
+                theirs.abs() / v.gravity()
+            )
         }
-        "Zw" | "Z_Phi" => "heave derivatives scale with our trimmed f0 and Phi0 (eq 3.26)",
-        "X_beta" => "our X_beta is the lift tilt (|X_beta| = g); the published one is about 2 g",
-        _ => {
-            "identified from our vehicle's simulation, whose parameters the dissertation only \
+        _ => "identified from our vehicle's simulation, whose parameters the dissertation only \
               partly states"
-        }
-    }
+            .to_string(),
+    })
 }
 
 /// What the chapter 3 identification needs from the analytic part of the study.
@@ -177,15 +197,21 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
         let id = match id {
             Ok(id) => id,
             Err(e) => {
-                for (name, ..) in free {
-                    let (theirs, _) = cr_entry(doc, sec, "table_3_5", name)?;
-                    r.compare(Comparison::not_reproduced(
-                        format!("identified/{which}/{name}"),
-                        "Table 3.5",
-                        "",
-                        theirs,
-                        format!("identification failed: {e:#}"),
-                    ));
+                // Only the haltere-on model has published counterparts; the bare one is ours.
+                if which == "haltere_on" {
+                    for (name, ..) in free {
+                        let (theirs, _) = cr_entry(doc, sec, "table_3_5", name)?;
+                        r.compare(Comparison::not_reproduced(
+                            format!("identified/{which}/{name}"),
+                            "Table 3.5",
+                            "",
+                            theirs,
+                            format!("identification failed: {e:#}"),
+                        ));
+                    }
+                } else {
+                    r.notes
+                        .push(format!("identification of the {which} model failed: {e:#}"));
                 }
                 continue;
             }
@@ -196,9 +222,21 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
             &on_start
         };
         for (name, row, col) in free {
-            let Some(par) = id.param(name) else { continue };
             let sign = dissertation_sign(col);
             let key = format!("identified/{which}/{name}");
+            let Some(par) = id.param(name) else {
+                if which == "haltere_on" {
+                    let (theirs, _) = cr_entry(doc, sec, "table_3_5", name)?;
+                    r.compare(Comparison::not_reproduced(
+                        &key,
+                        "Table 3.5",
+                        "",
+                        theirs,
+                        format!("the fit returned no parameter {name}"),
+                    ));
+                }
+                continue;
+            };
             record_bounds(r, &key, par, sign * ident_entry(lin_model, row, col)?);
             let (theirs, cr) = cr_entry(doc, sec, "table_3_5", name)?;
             if which == "haltere_on" {
@@ -213,9 +251,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
                         },
                         sign * par.value,
                         theirs,
-                        Tolerance::CramerRao { std_percent: cr },
+                        Tolerance::cramer_rao(cr),
                     )
-                    .because(reason(name)),
+                    .because(reason(name, cx, doc)?),
                 );
             } else {
                 r.number(&key, sign * par.value);
@@ -253,7 +291,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
                     "eq 3.30",
                     &nominal,
                     &printed,
-                    0.10,
+                    crate::studies::common::POLE_REL,
+                    crate::studies::common::POLE_BASIS,
                 )
                 .because(
                     "identified from our vehicle's simulation; its stronger pitch-rate damping \
@@ -261,22 +300,13 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult, cx: &Context3<'_>
                 ),
             );
             for (o, i) in PAIRS {
-                let [m, ph, c] = bode(&id, o, i, &format!("{o}/{i}, haltere on"))?;
-                let stem = format!("bode-{o}-{i}");
                 r.figure(
-                    &format!("{stem}-magnitude"),
-                    &format!("Fig 3.8-3.14 style: {o}/{i} magnitude, haltere on, composite measured response against the identified model."),
-                    m,
-                );
-                r.figure(
-                    &format!("{stem}-phase"),
-                    &format!("{o}/{i} phase, haltere on."),
-                    ph,
-                );
-                r.figure(
-                    &format!("{stem}-coherence"),
-                    &format!("{o}/{i} partial coherence, haltere on."),
-                    c,
+                    &format!("bode-{o}-{i}"),
+                    &format!(
+                        "Fig 3.8-3.14 style: {o}/{i}, haltere on: magnitude, phase and partial \
+                         coherence of the composite measured response against the identified model."
+                    ),
+                    bode(&id, o, i, &format!("{o}/{i}, haltere on"))?,
                 );
             }
             verification(r, &flight, &id)?;
@@ -332,62 +362,86 @@ fn heave(
             let s = structure(&start, &["w"], &free)?;
             identify(&runs, &s, set, &[("w", input)], &[])
         });
+        let published_of = |name: &str| -> Result<(f64, &'static str)> {
+            Ok(if name == "Zw" {
+                (num(doc, sec, "identified_Z_w")?, "Table 3.4")
+            } else if theirs_cr.is_some() {
+                (num(doc, sec, theirs_key)?, "Table 3.4")
+            } else {
+                (num(doc, sec, theirs_key)?, "eq 3.26")
+            })
+        };
         let id = match id {
             Ok(id) => id,
             Err(e) => {
-                r.compare(Comparison::not_reproduced(
-                    format!("identified/heave_{input}/{control}"),
-                    "Table 3.4",
-                    "",
-                    num(doc, sec, theirs_key)?,
-                    format!("identification failed: {e:#}"),
-                ));
+                for (name, ..) in free {
+                    let (theirs, source) = published_of(name)?;
+                    r.compare(Comparison::not_reproduced(
+                        format!("identified/heave_{input}/{name}"),
+                        source,
+                        "SI",
+                        theirs,
+                        format!("identification failed: {e:#}"),
+                    ));
+                }
                 continue;
             }
         };
+        let f0 = cx.trim.inputs.get(Input::F);
+        let phi0 = cx.trim.inputs.get(Input::Phi).to_degrees();
         for (name, ..) in free {
-            let Some(par) = id.param(name) else { continue };
             let key = format!("identified/heave_{input}/{name}");
+            let Some(par) = id.param(name) else {
+                let (theirs, source) = published_of(name)?;
+                r.compare(Comparison::not_reproduced(
+                    &key,
+                    source,
+                    "SI",
+                    theirs,
+                    format!("the fit returned no parameter {name}"),
+                ));
+                continue;
+            };
             let lin = ident_entry(&start, "w", if name == "Zw" { "w" } else { input })?;
             record_bounds(r, &key, par, lin);
-            let (theirs, tol, source, why) = match (name, theirs_cr) {
+            let (theirs, source) = published_of(name)?;
+            let (tol, why) = match (name, theirs_cr) {
                 ("Zw", _) => (
-                    num(doc, sec, "identified_Z_w")?,
-                    Tolerance::CramerRao { std_percent: cr_zw },
-                    "Table 3.4",
-                    "our heave damping follows our vehicle's trimmed f0 and Phi0",
+                    Tolerance::cramer_rao(cr_zw),
+                    format!(
+                        "our heave damping follows our vehicle's trimmed f0 = {f0:.1} Hz and \
+                         Phi0 = {phi0:.2} deg"
+                    ),
                 ),
                 (_, Some(cr)) => (
-                    num(doc, sec, theirs_key)?,
-                    Tolerance::CramerRao { std_percent: cr },
-                    "Table 3.4",
-                    "-2 g / Phi0 scaled by the identification: our trimmed Phi0 is 77.08 deg like \
-                     theirs, and the identified value carries the within-stroke dynamics",
+                    Tolerance::cramer_rao(cr),
+                    format!(
+                        "-2 g / Phi0 scaled by the identification: our trimmed Phi0 is {phi0:.2} \
+                         deg, and the identified value carries the within-stroke dynamics"
+                    ),
                 ),
                 _ => (
-                    num(doc, sec, theirs_key)?,
-                    Tolerance::rel(0.05),
-                    "eq 3.26",
-                    "-2 g / f0: our hover trims at f0 = 251 Hz; the dissertation's value is for 200 Hz",
+                    Tolerance::rel(
+                        0.05,
+                        "an identified value against the closed form: 5 % (the closed forms \
+                         alone are held to 2 %)",
+                    ),
+                    format!(
+                        "-2 g / f0 against the closed form: our hover trims at f0 = {f0:.1} Hz; \
+                         the dissertation's value is for f0 = -2 g / Z_f = {:.0} Hz",
+                        -2.0 * cx.vehicle.gravity() / theirs
+                    ),
                 ),
             };
             r.compare(Comparison::new(&key, source, "SI", par.value, theirs, tol).because(why));
         }
-        let [m, ph, c] = bode(&id, "w", input, &format!("heave w/{input}"))?;
         r.figure(
-            &format!("bode-heave-w-{input}-magnitude"),
-            &format!("Sec 3.4.2: heave response w/{input}, measured against the identified first-order model."),
-            m,
-        );
-        r.figure(
-            &format!("bode-heave-w-{input}-phase"),
-            &format!("w/{input} phase."),
-            ph,
-        );
-        r.figure(
-            &format!("bode-heave-w-{input}-coherence"),
-            &format!("w/{input} coherence."),
-            c,
+            &format!("bode-heave-w-{input}"),
+            &format!(
+                "Sec 3.4.2: heave response w/{input}, measured against the identified first-order \
+                 model: magnitude, phase and coherence."
+            ),
+            bode(&id, "w", input, &format!("heave w/{input}"))?,
         );
     }
     Ok(())

@@ -29,6 +29,8 @@ const ANALYTIC_SAMPLES: usize = 2048;
 /// Published closed forms are printed to 2-3 significant figures (0.5 %) and depend on
 /// the trimmed f0, Phi0 of a vehicle file the dissertation only partly states: 2 %.
 const ANALYTIC_REL: f64 = 0.02;
+const ANALYTIC_BASIS: &str = "closed forms printed to 2-3 significant figures (0.5 %), evaluated at \
+     a trim the dissertation only partly states: 2 %";
 
 /// Table 3.5's entries as `(name, row, column)` of the (u, w, q, theta) model.
 pub const TABLE_3_5: [(&str, &str, &str); 9] = [
@@ -70,11 +72,13 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "m/s^2/Hz",
             hd.z_f,
             num(doc, sec, "analytic_Z_f")?,
-            Tolerance::rel(ANALYTIC_REL),
+            Tolerance::rel(ANALYTIC_REL, ANALYTIC_BASIS),
         )
         .because(format!(
-            "-2 g / f0: our hover trims at f0 = {:.1} Hz; the dissertation's value is for 200 Hz",
-            t.inputs.get(haltere_flight::kinematics::Input::F)
+            "-2 g / f0: our hover trims at f0 = {:.1} Hz; the dissertation's value is for \
+             f0 = -2 g / Z_f = {:.0} Hz",
+            t.inputs.get(haltere_flight::kinematics::Input::F),
+            -2.0 * v.gravity() / num(doc, sec, "analytic_Z_f")?
         )),
     );
     r.compare(
@@ -84,9 +88,18 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "m/s^2/rad",
             hd.z_phi,
             num(doc, sec, "analytic_Z_Phi")?,
-            Tolerance::rel(ANALYTIC_REL),
+            Tolerance::rel(ANALYTIC_REL, ANALYTIC_BASIS),
         )
-        .because("-2 g / Phi0: our trimmed amplitude differs from the dissertation's 77.08 deg"),
+        .because(format!(
+            "-2 g / Phi0 at our trimmed Phi0 = {:.2} deg",
+            t.inputs
+                .get(haltere_flight::kinematics::Input::Phi)
+                .to_degrees()
+        ))
+        .calibration_target(
+            "kinematics.stroke_amplitude_deg (Phi0 of Table 3.4; the vehicle trims heave by \
+             frequency, so Phi0 stays at the published value)",
+        ),
     );
     r.compare(
         Comparison::new(
@@ -95,12 +108,16 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "1/s^2",
             -hd.m_beta,
             num(doc, sec, "analytic_M_beta")?,
-            Tolerance::rel(0.10),
+            Tolerance::rel(
+                0.10,
+                "the published arm is r_a = 3/4 R, ours the lift-weighted arm: 10 %",
+            ),
         )
         .because(
             "the dissertation evaluates the arm as r_a = 3/4 R; ours is the lift-weighted arm \
              and the vehicle's hinge offset dz",
-        ),
+        )
+        .calibration_target("hinge.dz_m (|dz| = |M_beta| I_yy / (m g))"),
     );
     for (k, x) in [
         ("z_f", hd.z_f),
@@ -137,13 +154,15 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             },
             ours,
             theirs,
-            Tolerance::CramerRao { std_percent: cr },
+            Tolerance::cramer_rao(cr),
         );
         c = match name {
-            "X_beta" => c.because(
-                "ours is the lift tilt alone (|X_beta| = g); the identified value is twice that, with \
-                 the haltere loop and coupling lumped in by the identification",
-            ),
+            "X_beta" => c.because(format!(
+                "ours is the lift tilt alone (|X_beta| = g = {} m/s^2); the identified value is \
+                 {:.2} g, with the haltere loop and coupling lumped in by the identification",
+                v.gravity(),
+                theirs.abs() / v.gravity()
+            )),
             "Mu" | "Mq" | "Xu" | "Zw" => c.because(
                 "quasi-steady stroke-averaged derivative against one identified from the \
                  within-stroke simulation; the published vehicle parameters are only partly stated",
@@ -162,7 +181,10 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "1/s",
             on.entry("w", "w")?,
             num(doc, "hover_heave", "identified_Z_w")?,
-            Tolerance::rel(0.10),
+            Tolerance::rel(
+                0.10,
+                "10 %: the published Cramer-Rao deviation of Z_w (9.1 %) rounded up",
+            ),
         )
         .because("quasi-steady heave damping against the identified one"),
     );
@@ -171,18 +193,30 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let published = model(doc, sec)?;
     let printed = crate::published::poles(doc, sec, "eigenvalues")?;
     let pub_ev = published.poles()?;
-    // Printed to 2 decimals on |lambda| >= 4.6: 0.5 % covers the rounding of A and poles.
-    r.compare_poles(PoleComparison::new(
-        "poles/published_matrix_vs_printed",
-        "eq 3.30, eq 3.32",
-        &pub_ev,
-        &printed,
-        0.005,
-    ));
+    r.compare_poles(
+        PoleComparison::new(
+            "poles/published_matrix_vs_printed",
+            "eq 3.30, eq 3.32",
+            &pub_ev,
+            &printed,
+            0.005,
+            "printed to 2 decimals on |lambda| >= 4.6: 0.5 % covers the rounding of A and poles",
+        )
+        .reference_check()
+        .because("the published matrix against its own printed poles"),
+    );
     let bare_ev = bare.poles()?;
     let on_ev = on.poles()?;
     r.compare_poles(
-        PoleComparison::new("poles/haltere_on", "eq 3.32", &on_ev, &printed, 0.10).because(
+        PoleComparison::new(
+            "poles/haltere_on",
+            "eq 3.32",
+            &on_ev,
+            &printed,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
+        )
+        .because(
             "our haltere-on model is the quasi-steady bare airframe with the static gain of eq 6.3, \
              the published one is identified from the full simulation",
         ),
@@ -247,6 +281,17 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     Ok(())
 }
 
+/// The unit of a Table 3.3 column, from its name's suffix.
+fn unit_of_column(col: &str) -> &'static str {
+    match col.rsplit('_').next() {
+        Some("dB") => "dB",
+        Some("deg") => "deg",
+        Some("hz") => "Hz",
+        Some("ms") => "ms",
+        _ => "",
+    }
+}
+
 /// Table 3.3 from our haltere-on model, and from the published one as a check of the
 /// margin code on the published matrices.
 fn handling_qualities(
@@ -282,49 +327,83 @@ fn handling_qualities(
             .cloned()
             .unwrap_or_default();
         for (which, analysis) in [("ours", &ours_a), ("published_model", &pub_a)] {
-            let Some(pq) = analysis
+            let reference = which == "published_model";
+            let pq = analysis
                 .responses
                 .iter()
-                .find(|x| x.input == input && x.output == output)
-            else {
-                continue;
-            };
-            let q = &pq.qualities;
-            let hz = |w: Option<f64>| w.map(|w| w / (2.0 * std::f64::consts::PI));
-            let values = [
-                q.margins.gain_margin_db,
-                q.margins.phase_margin_deg,
-                hz(q.bandwidth_gain_rad_s),
-                hz(q.bandwidth_phase_rad_s),
-                q.phase_delay_s.map(|s| 1e3 * s),
-            ];
-            for ((col, theirs), ours) in columns.iter().zip(&row).zip(values) {
+                .find(|x| x.input == input && x.output == output);
+            let values = pq.map(|pq| {
+                let q = &pq.qualities;
+                let hz = |w: Option<f64>| w.map(|w| w / (2.0 * std::f64::consts::PI));
+                [
+                    q.margins.gain_margin_db,
+                    q.margins.phase_margin_deg,
+                    hz(q.bandwidth_gain_rad_s),
+                    hz(q.bandwidth_phase_rad_s),
+                    q.phase_delay_s.map(|s| 1e3 * s),
+                ]
+            });
+            for (k, (col, theirs)) in columns.iter().zip(&row).enumerate() {
                 let key = format!("handling_qualities/{which}/{pair}/{col}");
+                // "inf" where Table 3.3 shows infinity (no crossover); "n/a" where it prints none.
                 let theirs_f = match theirs {
                     toml::Value::Float(f) => Some(*f),
                     toml::Value::Integer(i) => Some(*i as f64),
+                    toml::Value::String(s) if s == "inf" => Some(f64::INFINITY),
                     _ => None,
                 };
-                match (theirs_f, ours) {
-                    // Printed to 2 significant figures; margins of an identified model: 15 %.
-                    (Some(t), Some(o)) => r.compare(
-                        Comparison::new(&key, "Table 3.3", col.as_str(), o, t, Tolerance::Relative { rel: 0.15, abs: 0.5 })
-                            .because(if which == "ours" {
-                                "our quasi-steady haltere-on model has other poles and zeros than the identified one"
-                            } else {
-                                "the dissertation's margins came from identified frequency responses, not these rounded matrices"
-                            }),
+                let Some(t) = theirs_f else {
+                    if let Some(Some(o)) = values.map(|v| v[k]) {
+                        r.number(
+                            &format!("{key}/published_is_{}", theirs.as_str().unwrap_or("?")),
+                            o,
+                        );
+                    }
+                    continue;
+                };
+                let mark = |c: Comparison| if reference { c.reference_check() } else { c };
+                let Some(values) = values else {
+                    r.compare(mark(Comparison::not_reproduced(
+                        &key,
+                        "Table 3.3",
+                        unit_of_column(col),
+                        t,
+                        format!("the analysis gave no {output}/{input} response"),
+                    )));
+                    continue;
+                };
+                let c = match values[k] {
+                    None if col.starts_with("phase_delay") => Comparison::not_reproduced(
+                        &key,
+                        "Table 3.3",
+                        unit_of_column(col),
+                        t,
+                        "the phase delay is undefined here (no -180 deg crossing); the \
+                         dissertation prints 0 for such pairs",
                     ),
-                    (Some(t), None) if col.starts_with("phase_delay") => r.compare(
-                        Comparison::not_reproduced(&key, "Table 3.3", col.as_str(), t, "the phase delay is undefined here (no -180 deg crossing); the dissertation prints 0 for such pairs"),
-                    ),
-                    (Some(t), None) => r.compare(
-                        Comparison::new(&key, "Table 3.3", col.as_str(), f64::INFINITY, t, Tolerance::rel(0.15))
-                            .because("infinite here (no crossover on the grid), finite in the dissertation"),
-                    ),
-                    (None, Some(o)) => r.number(&format!("{key}/published_is_{}", theirs.as_str().unwrap_or("?")), o),
-                    (None, None) => {}
-                }
+                    // No crossover on the grid: an infinite margin or bandwidth.
+                    ours => Comparison::new(
+                        &key,
+                        "Table 3.3",
+                        unit_of_column(col),
+                        ours.unwrap_or(f64::INFINITY),
+                        t,
+                        Tolerance::rel(
+                            0.15,
+                            "margins and bandwidths of an identified model, printed to 2 \
+                             significant figures: 15 %",
+                        )
+                        .with_zero_floor(0.5, "0.5 in the entry's unit, half its last printed digit"),
+                    )
+                    .because(if reference {
+                        "the published matrices through our margin code; the dissertation's \
+                         margins came from identified frequency responses, not these rounded matrices"
+                    } else {
+                        "our quasi-steady haltere-on model has other poles and zeros than the \
+                         identified one"
+                    }),
+                };
+                r.compare(mark(c));
             }
         }
     }

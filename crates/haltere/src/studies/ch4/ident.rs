@@ -23,8 +23,8 @@ use crate::studies::Params;
 use crate::studies::common::{pole_map, pole_series};
 use crate::studies::lateral::TABLE_4_2;
 use crate::studies::lateral::{
-    CROSS, ROLL_FREE, YAW_FREE, bode_figures, coupled_free, identify_lateral, lateral_reason,
-    report_model,
+    CROSS, ROLL_FREE, YAW_FREE, bode_figures, coupled_free, failed_model, identify_lateral,
+    lateral_reason, report_model,
 };
 
 /// Runs the identification part of chapter 4.
@@ -44,18 +44,16 @@ pub fn run(
     r.number("identification/roll_gain_rad_per_rad_s", lat.roll_gain);
     r.number("trim/f_Hz", t.inputs.collective.f_hz);
     let cr = |name: &str| -> Result<Tolerance> {
-        Ok(Tolerance::CramerRao {
-            std_percent: cr_entry(doc, sec, "table_4_2", name)?.1,
-        })
+        Ok(Tolerance::cramer_rao(
+            cr_entry(doc, sec, "table_4_2", name)?.1,
+        ))
     };
-    let failed = |r: &mut StudyResult, key: &str, source: &str, theirs: f64, e: &anyhow::Error| {
-        r.compare(Comparison::not_reproduced(
-            key,
-            source,
-            "",
-            theirs,
-            format!("identification failed: {e:#}"),
-        ));
+    // Entries printed without a Cramer-Rao bound (eq 4.14, 4.15).
+    let unbounded = || {
+        Tolerance::rel(
+            0.10,
+            "10 %: printed without a Cramer-Rao bound; of the order of Table 4.2's bounds (5-9 %)",
+        )
     };
 
     // Yaw only (eq 4.13).
@@ -81,7 +79,7 @@ pub fn run(
             )?;
             bode_figures(r, id, &[("r", "beta_d")], "yaw only")?;
         }
-        Err(e) => failed(r, "identified/yaw/Nr", "eq 4.13", yaw_pub["Nr"].0, e),
+        Err(e) => failed_model(r, "identified/yaw", &yaw_pub, e),
     }
 
     // Roll/sideslip (eq 4.14).
@@ -92,10 +90,7 @@ pub fn run(
         ("Lv", (pick("p", "v")?, cr("Lv")?, "eq 4.14")),
         ("Lp", (pick("p", "p")?, cr("Lp")?, "eq 4.14")),
         ("L_Phi_d", (pick("p", "Phi_d")?, cr("L_Phi_d")?, "eq 4.14")),
-        (
-            "Y_Phi_d",
-            (pick("v", "Phi_d")?, Tolerance::rel(0.10), "eq 4.14"),
-        ),
+        ("Y_Phi_d", (pick("v", "Phi_d")?, unbounded(), "eq 4.14")),
     ]
     .into_iter()
     .collect();
@@ -117,7 +112,7 @@ pub fn run(
                 "roll/sideslip",
             )?;
         }
-        Err(e) => failed(r, "identified/roll/Lp", "eq 4.14", roll_pub["Lp"].0, e),
+        Err(e) => failed_model(r, "identified/roll", &roll_pub, e),
     }
 
     // Coupled (eq 4.15, Table 4.2).
@@ -136,11 +131,7 @@ pub fn run(
     for (name, row, col) in CROSS {
         coupled_pub.insert(
             name,
-            (
-                coupled_model.entry(row, col)?,
-                Tolerance::rel(0.10),
-                "eq 4.15",
-            ),
+            (coupled_model.entry(row, col)?, unbounded(), "eq 4.15"),
         );
     }
     let printed = poles(doc, sec, "decoupled_poles")?;
@@ -182,7 +173,8 @@ pub fn run(
                     "eq 4.16",
                     &nominal,
                     &printed,
-                    0.10,
+                    crate::studies::common::POLE_REL,
+                    crate::studies::common::POLE_BASIS,
                 )
                 .because(
                     "ours is the bare airframe (identified from the wings' total input), with \
@@ -215,13 +207,7 @@ pub fn run(
                 )?,
             );
         }
-        Err(e) => failed(
-            r,
-            "identified/coupled/Lp",
-            "Table 4.2",
-            coupled_pub["Lp"].0,
-            e,
-        ),
+        Err(e) => failed_model(r, "identified/coupled", &coupled_pub, e),
     }
 
     // Flapping counter-torque (Hedrick et al. 2009).
@@ -233,13 +219,17 @@ pub fn run(
                 "1/s",
                 n_r,
                 num(doc, sec, "fct_model_N_r")?,
-                Tolerance::rel(0.10),
+                Tolerance::rel(
+                    0.10,
+                    "10 %: a closed form whose inputs the dissertation does not print",
+                ),
             )
-            .because(
+            .because(format!(
                 "closed form on our wing (third moment of area, C_D at the mid-stroke angle) \
-                 and our I_zz at our trimmed f0 = 251 Hz; the dissertation's inputs to it are \
+                 and our I_zz at our trimmed f0 = {:.1} Hz; the dissertation's inputs to it are \
                  not printed",
-            ),
+                t.inputs.collective.f_hz
+            )),
         ),
         Err(e) => r.compare(Comparison::not_reproduced(
             "fct/N_r",

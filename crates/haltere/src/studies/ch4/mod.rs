@@ -41,11 +41,18 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "1/s^2",
             hd.l_phi_d.abs(),
             num(doc, sec, "analytic_L_Phi_d_magnitude")?,
-            Tolerance::rel(0.10),
+            Tolerance::rel(
+                0.10,
+                "10 %: the published closed form takes C_L = 1.8, ours the trimmed effective C_L",
+            ),
         )
-        .because(
-            "the dissertation evaluates eq 4.5 with C_L = 1.8 and I_xx = 5.9e-13; ours uses the \
-             vehicle file's trimmed effective C_L, arm and inertia",
+        .because(format!(
+            "the dissertation evaluates eq 4.5 with C_L = 1.8; ours uses the vehicle file's \
+             trimmed effective C_L = {:.3}, arm and inertia",
+            hd.lift_coefficient
+        ))
+        .calibration_target(
+            "wing.area_m2 (r2^2 S from the coefficient 8.84e-9 C_L N m/rad of eq 4.5)",
         ),
     );
     r.number("analytic/L_Phi_d_complete", hd.l_phi_d_complete);
@@ -63,7 +70,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             &decoupled,
             &printed,
             0.01,
+            "printed to 0.1 on |lambda| >= 23: 1 %",
         )
+        .reference_check()
         .because("several published signs were inferred from these poles (published.toml signs_inferred)"),
     );
     let coupled = model(doc, sec)?.poles()?;
@@ -74,7 +83,9 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             &coupled,
             &printed,
             0.05,
+            "5 %: the coupled model's small cross terms against the decoupled poles",
         )
+        .reference_check()
         .because("the coupled model's cross terms move the poles a little"),
     );
     let ours = lat.poles()?;
@@ -84,7 +95,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "eq 4.16",
             &ours,
             &printed,
-            0.10,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
         )
         .because(
             "ours is the bare airframe without the haltere roll and yaw loops; the published model \

@@ -16,6 +16,7 @@ use haltere_report::plot::{Mark, Series};
 use haltere_report::{Comparison, PoleComparison, StudyResult, Tolerance};
 use rayon::prelude::*;
 
+use super::identified_tol;
 use crate::pipeline::identify::{identify, pole_cloud, series_inputs, settings, structure};
 use crate::pipeline::sweeps::{Flight, SETTLE_S, fly_sweeps};
 use crate::published::{num, nums, per_speed, poles};
@@ -32,9 +33,6 @@ const HOLD: HoldBandwidths = HoldBandwidths {
     position_rad_s: 1.0,
     zeta: 0.7,
 };
-
-/// Identified values without a printed uncertainty: a stated 10 % (as the rest of ch 8).
-const IDENTIFIED_REL: f64 = 0.10;
 
 /// Sweep amplitudes of the longitudinal runs (rad): our Calliphora model at 2.18 m/s has
 /// |Z_Phi| ~ 26 m/s^2 and M_phioff ~ 3900, M_beta ~ 1200, M_Phi ~ -1700 1/s^2; these keep the
@@ -116,7 +114,7 @@ pub fn run(
                 *name,
                 (
                     num(doc, sec, &format!("table_8_1.{name}"))?,
-                    Tolerance::rel(IDENTIFIED_REL),
+                    identified_tol(),
                     "Table 8.1",
                 ),
             ))
@@ -131,10 +129,10 @@ pub fn run(
                 &lin,
                 table,
                 &published,
-                &|_| {
+                &|_, _, _| {
                     "identified from our Calliphora's simulation at our trim (theta and phi_off \
-                 differ from Fig 8.2); the dissertation's forward-flight kinematics are only \
-                 partly stated"
+                     differ from Fig 8.2); the dissertation's forward-flight kinematics are only \
+                     partly stated"
                         .to_string()
                 },
             )?;
@@ -150,7 +148,8 @@ pub fn run(
                     "eq 8.2",
                     &cloud.nominal,
                     &printed,
-                    0.10,
+                    crate::studies::common::POLE_REL,
+                    crate::studies::common::POLE_BASIS,
                 )
                 .because("identified bare airframe of our Calliphora at our trim"),
             );
@@ -168,13 +167,9 @@ pub fn run(
                 )?,
             );
         }
-        Err(e) => r.compare(Comparison::not_reproduced(
-            "identified/longitudinal/Mq",
-            "Table 8.1",
-            "1/s",
-            published["Mq"].0,
-            format!("identification failed: {e:#}"),
-        )),
+        Err(e) => {
+            crate::studies::lateral::failed_model(r, "identified/longitudinal", &published, e)
+        }
     }
 
     lateral_over_speed(p, doc, r, v, avg)?;
@@ -243,9 +238,10 @@ fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) 
     let spread_note = format!(
         "peak induced yaw over peak roll rate after a roll doublet on our Calliphora file: ours \
          stays between {lo:.2} and {hi:.2} over u_d = -6 to +6 deg, because in our model the \
-         induced yaw comes mostly from the differential amplitude's direct yaw moment (N_Phi_d \
-         about half of L_Phi_d in our 2 m/s linearization), which u_d barely changes; the \
-         dissertation's falls to about 1/500 at u_d = +6 deg"
+         induced yaw comes mostly from the differential amplitude's direct yaw moment \
+         (N_Phi_d of our 2 m/s linearization), which u_d barely changes; the dissertation's \
+         falls to 1/{:.0} at u_d = +6 deg",
+        1.0 / num(doc, lsec, "roll_to_yaw_ratio.u_d_plus6deg")?
     );
     let mut published = Vec::new();
     for (key, ud) in [("u_d_plus6deg", 6.0), ("u_d_minus6deg", -6.0)] {
@@ -260,8 +256,10 @@ fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) 
                     "",
                     *x,
                     theirs,
-                    // Read off a figure as "about 1/500" and "about 1/3": a factor of 1.5.
-                    Tolerance::rel(0.5),
+                    Tolerance::rel(
+                        0.5,
+                        "50 %: read off a figure as \"about 1/500\" and \"about 1/3\"",
+                    ),
                 )
                 .because(spread_note.clone()),
             ),
@@ -272,7 +270,13 @@ fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) 
                 theirs,
                 format!("{e:#}"),
             )),
-            None => {}
+            None => r.compare(Comparison::not_reproduced(
+                &ckey,
+                "Fig 8.8",
+                "",
+                theirs,
+                format!("u_d = {ud} deg was not flown"),
+            )),
         }
     }
     r.figure(
@@ -373,7 +377,16 @@ fn lateral_over_speed(
             let ckey = format!("identified/lateral/{key}/{s}_m_s");
             match &out {
                 Ok((id, lat)) => {
-                    let Some(par) = id.param(name) else { continue };
+                    let Some(par) = id.param(name) else {
+                        r.compare(Comparison::not_reproduced(
+                            &ckey,
+                            "Tables 8.2-8.3",
+                            "SI, rad",
+                            theirs,
+                            format!("the fit returned no parameter {name}"),
+                        ));
+                        continue;
+                    };
                     let (row, col) = match name {
                         "Lp" => ("p", "p"),
                         "L_Phi_d" => ("p", "Phi_d"),
@@ -393,7 +406,7 @@ fn lateral_over_speed(
                             "SI, rad",
                             sign * par.value,
                             theirs,
-                            Tolerance::rel(IDENTIFIED_REL),
+                            identified_tol(),
                         )
                         .because(format!(
                             "identified bare airframe of our Calliphora file, whose wing and \

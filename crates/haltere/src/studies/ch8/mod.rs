@@ -38,6 +38,13 @@ const TABLE_8_1: [(&str, &str, &str); 15] = [
 
 /// Identified values without a printed uncertainty: a stated 10 %.
 const IDENTIFIED_REL: f64 = 0.10;
+/// Where [`IDENTIFIED_REL`] comes from.
+const IDENTIFIED_BASIS: &str =
+    "10 %, a stated tolerance: the dissertation prints these values without an uncertainty";
+
+fn identified_tol() -> Tolerance {
+    Tolerance::rel(IDENTIFIED_REL, IDENTIFIED_BASIS)
+}
 
 /// Runs the study.
 pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
@@ -55,7 +62,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "deg",
             t.inputs.get(Input::PhiOff).to_degrees(),
             num(doc, sec, "trim.phi_off_c_deg")?,
-            Tolerance::rel(IDENTIFIED_REL),
+            identified_tol(),
         )
         .because(trim_why),
     );
@@ -66,10 +73,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "deg",
             t.theta_rad.to_degrees(),
             num(doc, sec, "trim.theta_deg")?,
-            Tolerance::Relative {
-                rel: IDENTIFIED_REL,
-                abs: 0.5,
-            },
+            identified_tol(),
         )
         .because(trim_why),
     );
@@ -85,13 +89,12 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         .push(crate::studies::convention::BETA_CONVENTION.into());
     for (name, row, col) in TABLE_8_1 {
         r.compare(
-            Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", lon.entry(row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, Tolerance::rel(IDENTIFIED_REL))
+            Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", lon.entry(row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, identified_tol())
                 .because("quasi-steady stroke-averaged derivative against one identified in closed loop from the within-stroke simulation"),
         );
     }
     let printed = poles(doc, sec, "poles")?;
     let pub_ev = model(doc, sec)?.poles()?;
-    // printed to 4 decimals: the matrix (3 significant figures) sets the tolerance, 1 %.
     r.compare_poles(
         PoleComparison::new(
             "poles/published_matrix_vs_printed",
@@ -99,13 +102,22 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             &pub_ev,
             &printed,
             0.01,
+            "poles printed to 4 decimals; the matrix (3 significant figures) sets the tolerance, 1 %",
         )
+        .reference_check()
         .because("the published matrix is rounded to 3 figures and four signs were inferred"),
     );
     let ours = lon.poles()?;
     r.compare_poles(
-        PoleComparison::new("poles/ours_vs_published", "eq 8.2", &ours, &printed, 0.10)
-            .because("quasi-steady bare airframe against the identified model"),
+        PoleComparison::new(
+            "poles/ours_vs_published",
+            "eq 8.2",
+            &ours,
+            &printed,
+            crate::studies::common::POLE_REL,
+            crate::studies::common::POLE_BASIS,
+        )
+        .because("quasi-steady bare airframe against the identified model"),
     );
     r.figure(
         "poles",
@@ -130,12 +142,24 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     ];
     let mut ours_by: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cols.len()];
     let mut theirs_by: Vec<Vec<(f64, f64)>> = vec![Vec::new(); cols.len()];
-    let use_speeds: Vec<(usize, f64)> = speeds
+    // (index in the published table, speed in m/s), flown or not
+    type Speeds = Vec<(usize, f64)>;
+    let (use_speeds, skipped): (Speeds, Speeds) = speeds
         .iter()
         .copied()
         .enumerate()
-        .filter(|(_, s)| p.speeds_m_s.contains(s))
-        .collect();
+        .partition(|(_, s)| p.speeds_m_s.contains(s));
+    for (i, s) in skipped {
+        for (key, ..) in cols {
+            r.compare(Comparison::not_reproduced(
+                format!("lateral/{key}/{s}_m_s"),
+                "Tables 8.2-8.3",
+                "SI, rad",
+                per_speed(doc, lsec, key, speeds.len(), i)?,
+                format!("{s} m/s is not among this study's speeds_m_s"),
+            ));
+        }
+    }
     for (i, s) in use_speeds {
         let ts = trim(&avg, &TrimRequest::for_vehicle(&v, s))?;
         let lat = crate::studies::convention::dissertation_convention(
@@ -153,7 +177,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                     "SI, rad",
                     ours,
                     theirs,
-                    Tolerance::rel(IDENTIFIED_REL),
+                    identified_tol(),
                 )
                 .because("quasi-steady bare-airframe derivative against the identified one"),
             );
