@@ -191,7 +191,12 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 qs[i],
                 tol(&qs),
             )
-            .because("the chapter's pitch program (alpha_max 45 deg, zeta 66 deg) and vehicle parameters are not all in the vehicle file"),
+            .because(format!(
+                "the chapter's pitch program (alpha_max {} deg, zeta {} deg) and vehicle \
+                 parameters are not all in the vehicle file",
+                num(doc, sec, "kinematics.alpha_max_deg")?,
+                num(doc, sec, "kinematics.zeta_deg")?
+            )),
         );
         r.compare(
             Comparison::new(
