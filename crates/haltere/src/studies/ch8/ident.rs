@@ -287,7 +287,7 @@ fn roll_to_yaw(p: &Params, doc: &toml::Table, r: &mut StudyResult, v: &Vehicle) 
         haltere_report::plot::Plot::new(
             "Roll-to-yaw coupling, 2 m/s",
             "u_d (deg)",
-            "|r|max / |p|max",
+            "|r|max / |p|max (-)",
         )
         .with(Series::new("ours", curve, Mark::Line))
         .with(Series::new(
