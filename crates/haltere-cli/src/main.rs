@@ -40,6 +40,8 @@ enum Command {
     Reproduce(cmd::reproduce::Args),
     /// One study of the dissertation, by name or file.
     Study(cmd::study::Args),
+    /// Fit vehicle keys (inertia, hinge, gains) to published or measured numbers.
+    Calibrate(cmd::calibrate::Args),
 }
 
 /// Where the published numbers come from: `--published FILE`, else `$HALTERE_PUBLISHED`,
@@ -98,6 +100,7 @@ fn main() -> std::process::ExitCode {
         Command::Identify(args) => cmd::identify::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Study(args) => cmd::study::run(&args),
+        Command::Calibrate(args) => cmd::calibrate::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -47,6 +47,7 @@ pub use haltere_sysid as sysid;
 
 pub mod analysis;
 pub mod bridge;
+pub mod calibrate;
 pub mod derivatives;
 pub mod fuzz_entry;
 pub mod io;

@@ -1,6 +1,7 @@
 //! One module per subcommand, each with `Args` and `run`.
 
 pub mod analyze;
+pub mod calibrate;
 pub mod digitize;
 pub mod flight_args;
 pub mod floquet;

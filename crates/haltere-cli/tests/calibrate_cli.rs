@@ -1,0 +1,75 @@
+//! `haltere calibrate`: a trim target met by one wing-shape key, the calibrated vehicle file
+//! written with its provenance comment and valid as a vehicle, and an existing file kept.
+
+use std::process::Command;
+
+fn haltere(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_haltere"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
+    let dir = std::env::temp_dir().join(format!("haltere-calibrate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let spec = dir.join("f0.toml");
+    // Lift scales with r2^2 at fixed area (eq 3.3), so the hover frequency with r2:
+    // f0 ~ 1/r2_hat; one key, one target, met exactly.
+    std::fs::write(
+        &spec,
+        "vehicle = \"drosophila-male\"\ntime_steps = 64\nblade_elements = 8\n\
+         [[free]]\nkey = \"wing.r2_hat\"\n\
+         [[target]]\nname = \"f0\"\ntrim = \"f\"\nvalue = 230.0\nsigma = 2.0\nsource = \"test\"\n",
+    )
+    .expect("write spec");
+    let out = dir.join("calibrated.toml");
+    let args = [
+        "calibrate",
+        spec.to_str().expect("utf-8"),
+        "--json",
+        "-o",
+        out.to_str().expect("utf-8"),
+    ];
+    let (ok, stdout, err) = haltere(&args);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("JSON");
+    let r2 = v["parameters"][0]["value"].as_f64().expect("a value");
+    let start = v["parameters"][0]["start"].as_f64().expect("a start");
+    assert!(v["residuals"][0]["normalized"].as_f64().expect("r").abs() < 1e-3);
+    // f0 ~ 1/r2_hat: the start trims at f_start, so r2 = r2_0 f_start / 230.
+    let f_start = v["residuals"][0]["start_model"].as_f64().expect("f");
+    assert!(
+        (r2 - start * f_start / 230.0).abs() < 1e-3 * r2,
+        "{r2} against {}",
+        start * f_start / 230.0
+    );
+    let text = std::fs::read_to_string(&out).expect("written");
+    assert!(
+        text.contains("# Calibrated by `haltere calibrate"),
+        "{text}"
+    );
+    assert!(text.contains(&format!("r2_hat = {r2:e}")), "{text}");
+    let (ok, trim_out, err) =
+        haltere(&["trim", "--vehicle", out.to_str().expect("utf-8"), "--json"]);
+    assert!(ok, "{err}");
+    let t: serde_json::Value = serde_json::from_str(&trim_out).expect("JSON");
+    // The file trims at the target frequency: the calibration averaged on 64 steps and
+    // 8 elements, the command on its defaults; their quadratures of the same lift differ
+    // by far less than the 2 Hz sigma of the target.
+    let f = t["f"].as_f64().expect("f");
+    assert!(
+        (f - 230.0).abs() < 2.0,
+        "the calibrated vehicle trims at {f} Hz"
+    );
+    // The output file is never overwritten without --force.
+    let (ok, _, err) = haltere(&args);
+    assert!(!ok && err.contains("already exists"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

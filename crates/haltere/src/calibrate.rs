@@ -1,0 +1,1059 @@
+//! Physical-parameter identification of a vehicle: the numeric keys of a vehicle file that
+//! the dissertation leaves unstated (inertia, hinge position, wing shape, feedback gains)
+//! fitted to published or measured numbers of the trimmed, linearized vehicle.
+//!
+//! A calibration file names the vehicle, the free keys (dotted TOML paths, with bounds; by
+//! default the vehicle's allowed range) and the targets: entries of the stroke-averaged
+//! linear model (bare airframe or with the static haltere loop of eq 6.3, in the
+//! dissertation's sign convention) and trim values, each with its sigma.
+//!
+//! ```toml
+//! vehicle = "drosophila-male"
+//! speed_m_s = 0.0
+//!
+//! [[free]]
+//! key = "body.inertia_yy_kg_m2"
+//! lower = 1e-13          # optional: the vehicle's allowed range by default
+//! upper = 5e-12
+//!
+//! [[target]]
+//! name = "Mq"
+//! set = "longitudinal"   # or "lateral"
+//! entry = ["q", "q"]     # (row, column) of A, or (row, input) of B
+//! haltere = false        # the bare airframe (default) or A - B K
+//! value = -6.37
+//! sigma_percent = 10.0   # or sigma = ..., in the entry's unit
+//! source = "Table 5.1, quasi-steady"
+//!
+//! [[target]]
+//! name = "theta"
+//! trim = "theta"         # a trim row: f, Phi, beta, phi_off, u_d (deg for angles) or theta
+//! value = 1.58
+//! sigma = 1.0
+//! ```
+//!
+//! The cost is half the sum of squared normalized residuals `(model - value) / sigma`,
+//! minimized by Levenberg-Marquardt (the `levenberg-marquardt` crate, after Moré 1978) over
+//! transformed parameters that keep each key inside its bounds (a logistic map between
+//! finite bounds, logarithmic for positive ones; an exponential for a half-open range).
+//! The Jacobian is by central differences in the transformed parameters.
+//!
+//! At the optimum the Cramer-Rao bounds are the square roots of the diagonal of
+//! `(J^T J)^-1` with `J` the Jacobian of the normalized residuals in the keys' own units
+//! (Tischler & Remple 2006, eq 11.39, with the targets' sigmas as measurement deviations);
+//! the correlation matrix, the rank and condition number of the sensitivity matrix (its
+//! columns scaled by the parameter values) and every pair with |correlation| > 0.95 are
+//! reported. A parameter that the targets cannot determine (the sensitivity matrix loses
+//! rank along it) is reported as unidentifiable, fixed at its starting value, and the rest
+//! fitted again: it is never silently returned as fitted.
+
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use haltere_flight::Vehicle;
+use haltere_flight::average::{AverageSettings, Averager};
+use haltere_flight::linearize::{StateSet, linearize};
+use haltere_flight::trim::{TrimRequest, trim};
+use haltere_lti::StateSpace;
+use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use serde::{Deserialize, Serialize};
+
+use crate::studies::convention::dissertation_convention;
+
+/// Correlations above this magnitude are reported as pairs the targets cannot separate
+/// well (the CIFER guideline of Tischler & Remple 2006, sec 11.6).
+pub const HIGH_CORRELATION: f64 = 0.95;
+
+/// Singular values of the column-scaled sensitivity matrix below this fraction of the
+/// largest one count as lost rank: a relative change of the parameter combination that
+/// moves the normalized cost by less than 1e-8 of the best-determined one's.
+pub const RANK_TOLERANCE: f64 = 1e-8;
+
+/// A free key.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Free {
+    /// Dotted TOML path of a numeric vehicle key.
+    pub key: String,
+    /// Lower bound, in the key's unit (default: the vehicle's allowed range).
+    pub lower: Option<f64>,
+    /// Upper bound (default: the vehicle's allowed range).
+    pub upper: Option<f64>,
+}
+
+/// One number the calibrated vehicle should reproduce.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// Name in reports.
+    pub name: String,
+    /// `longitudinal` or `lateral`, for an `entry` target.
+    pub set: Option<String>,
+    /// `(row, column)` of the linear model: a state and a state (A) or an input (B).
+    pub entry: Option<[String; 2]>,
+    /// With the static haltere loop (A - B K, eq 6.3) instead of the bare airframe.
+    #[serde(default)]
+    pub haltere: bool,
+    /// A trim row instead: `f` (Hz), `Phi`, `beta`, `phi_off`, `u_d` (deg) or `theta` (deg).
+    pub trim: Option<String>,
+    /// The value to reproduce.
+    pub value: f64,
+    /// Its standard deviation, in its unit.
+    pub sigma: Option<f64>,
+    /// Its standard deviation, in percent of `value`.
+    pub sigma_percent: Option<f64>,
+    /// Where the value comes from.
+    #[serde(default)]
+    pub source: String,
+}
+
+/// A calibration file.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// Vehicle name or path.
+    pub vehicle: String,
+    /// Flight speed of the trim, m/s.
+    #[serde(default)]
+    pub speed_m_s: f64,
+    /// Time steps per stroke of the averaging (default: the model's).
+    pub time_steps: Option<usize>,
+    /// Blade elements per wing (default: the model's).
+    pub blade_elements: Option<usize>,
+    /// The free keys.
+    pub free: Vec<Free>,
+    /// The targets.
+    pub target: Vec<Target>,
+}
+
+impl Spec {
+    /// Parses and checks a calibration file; `source` names it in errors.
+    ///
+    /// # Errors
+    /// Malformed TOML, unknown keys, no free key or target, a target without exactly one
+    /// of `entry`/`trim`, without a positive finite sigma, or with an unknown set.
+    pub fn parse(text: &str, source: &str) -> Result<Self> {
+        let s: Spec = toml::from_str(text).with_context(|| format!("calibration file {source}"))?;
+        ensure!(!s.free.is_empty(), "{source}: no [[free]] key to fit");
+        ensure!(!s.target.is_empty(), "{source}: no [[target]] to fit to");
+        ensure!(
+            s.speed_m_s.is_finite() && s.speed_m_s >= 0.0,
+            "{source}: speed_m_s = {} must be in [0, inf)",
+            s.speed_m_s
+        );
+        for f in &s.free {
+            if let (Some(lo), Some(hi)) = (f.lower, f.upper) {
+                ensure!(
+                    lo < hi,
+                    "{source}: free {}: lower = {lo} must be below upper = {hi}",
+                    f.key
+                );
+            }
+        }
+        for t in &s.target {
+            let n = &t.name;
+            ensure!(
+                t.entry.is_some() != t.trim.is_some(),
+                "{source}: target {n}: give exactly one of entry = [row, column] or trim = \"name\""
+            );
+            if t.entry.is_some() {
+                set_of(t).with_context(|| format!("{source}: target {n}"))?;
+            }
+            ensure!(
+                t.value.is_finite(),
+                "{source}: target {n}: value = {} must be finite",
+                t.value
+            );
+            let sigma = t.sigma_abs();
+            ensure!(
+                sigma.is_finite() && sigma > 0.0,
+                "{source}: target {n}: sigma = {sigma} must be in (0, inf) (give sigma or \
+                 sigma_percent of a non-zero value)"
+            );
+        }
+        Ok(s)
+    }
+
+    /// Reads a calibration file.
+    ///
+    /// # Errors
+    /// Unreadable or invalid files.
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+}
+
+impl Target {
+    /// The absolute sigma.
+    pub fn sigma_abs(&self) -> f64 {
+        match (self.sigma, self.sigma_percent) {
+            (Some(s), _) => s,
+            (None, Some(p)) => p / 100.0 * self.value.abs(),
+            (None, None) => f64::NAN,
+        }
+    }
+}
+
+fn set_of(t: &Target) -> Result<StateSet> {
+    match t.set.as_deref().unwrap_or("longitudinal") {
+        "longitudinal" => Ok(StateSet::Longitudinal),
+        "lateral" => Ok(StateSet::Lateral),
+        other => bail!("set = {other:?}; expected \"longitudinal\" or \"lateral\""),
+    }
+}
+
+/// How a transformed parameter `z` maps to a key's value inside its bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Map {
+    /// `x = lo + (hi - lo) s(z)`, `s` the logistic function; in `ln x` when `log`.
+    Logistic { lo: f64, hi: f64, log: bool },
+    /// `x = lo + scale e^z` for `(lo, inf)`.
+    Above { lo: f64, scale: f64 },
+    /// `x = hi - scale e^z` for `(-inf, hi)`.
+    Below { hi: f64, scale: f64 },
+}
+
+fn logistic(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+impl Map {
+    fn new(lo: f64, hi: f64, x0: f64) -> Result<Self> {
+        ensure!(
+            x0 > lo && x0 < hi,
+            "the starting value {x0} is not strictly inside the bounds ({lo}, {hi})"
+        );
+        Ok(match (lo.is_finite(), hi.is_finite()) {
+            (true, true) => Map::Logistic {
+                lo,
+                hi,
+                log: lo > 0.0,
+            },
+            (true, false) => Map::Above {
+                lo,
+                scale: (x0 - lo).abs(),
+            },
+            (false, true) => Map::Below {
+                hi,
+                scale: (hi - x0).abs(),
+            },
+            (false, false) => bail!("a parameter needs at least one finite bound"),
+        })
+    }
+
+    fn x(&self, z: f64) -> f64 {
+        match *self {
+            Map::Logistic { lo, hi, log: true } => {
+                (lo.ln() + (hi.ln() - lo.ln()) * logistic(z)).exp()
+            }
+            Map::Logistic { lo, hi, log: false } => lo + (hi - lo) * logistic(z),
+            Map::Above { lo, scale } => lo + scale * z.exp(),
+            Map::Below { hi, scale } => hi - scale * z.exp(),
+        }
+    }
+
+    fn z(&self, x: f64) -> f64 {
+        let logit = |s: f64| (s / (1.0 - s)).ln();
+        match *self {
+            Map::Logistic { lo, hi, log: true } => logit((x.ln() - lo.ln()) / (hi.ln() - lo.ln())),
+            Map::Logistic { lo, hi, log: false } => logit((x - lo) / (hi - lo)),
+            Map::Above { lo, scale } => ((x - lo) / scale).ln(),
+            Map::Below { hi, scale } => ((hi - x) / scale).ln(),
+        }
+    }
+
+    /// `dx/dz` at `z`.
+    fn slope(&self, z: f64) -> f64 {
+        let s = logistic(z);
+        match *self {
+            Map::Logistic { lo, hi, log: true } => self.x(z) * (hi.ln() - lo.ln()) * s * (1.0 - s),
+            Map::Logistic { lo, hi, log: false } => (hi - lo) * s * (1.0 - s),
+            Map::Above { scale, .. } => scale * z.exp(),
+            Map::Below { scale, .. } => -scale * z.exp(),
+        }
+    }
+}
+
+/// The allowed range of a vehicle key, as its validation states it. The ranges live in the
+/// validation code, which formats them as `must be in (lo, hi)` or `[lo, hi]`; a NaN value
+/// is refused by every check, so asking for one returns the key's range.
+///
+/// # Errors
+/// A key that is not numeric, not in the file, or not range-checked.
+pub fn allowed_range(v: &Vehicle, key: &str) -> Result<(f64, f64)> {
+    let e = match v.with_params(&[(key, toml::Value::Float(f64::NAN))]) {
+        Ok(_) => bail!("{key} has no allowed range to take as bounds; give lower and upper"),
+        Err(e) => e,
+    };
+    let haltere_flight::FlightError::OutOfRange {
+        allowed, key: k, ..
+    } = &e
+    else {
+        bail!("{key}: {e}");
+    };
+    ensure!(k == key, "{key}: {e}");
+    let inner = allowed
+        .strip_prefix("must be in ")
+        .and_then(|s| s.get(1..s.len().saturating_sub(1)))
+        .ok_or_else(|| anyhow!("{key}: cannot read the range from {allowed:?}"))?;
+    let (a, b) = inner
+        .split_once(", ")
+        .ok_or_else(|| anyhow!("{key}: cannot read the range from {allowed:?}"))?;
+    let num = |s: &str| -> Result<f64> {
+        match s {
+            "inf" => Ok(f64::INFINITY),
+            "-inf" => Ok(f64::NEG_INFINITY),
+            s => s
+                .parse()
+                .map_err(|_| anyhow!("{key}: cannot read the range from {allowed:?}")),
+        }
+    };
+    Ok((num(a)?, num(b)?))
+}
+
+/// The value of a numeric key of a vehicle.
+///
+/// # Errors
+/// A path that does not lead to a number.
+pub fn key_value(v: &Vehicle, key: &str) -> Result<f64> {
+    let doc = toml::Table::try_from(&v.spec)?;
+    let mut cur = &toml::Value::Table(doc);
+    for part in key.split('.') {
+        cur = cur
+            .get(part)
+            .ok_or_else(|| anyhow!("{}: no key {key}", v.name()))?;
+    }
+    match cur {
+        toml::Value::Float(x) => Ok(*x),
+        toml::Value::Integer(i) => Ok(*i as f64),
+        other => bail!("{}: {key} = {other} is not a number", v.name()),
+    }
+}
+
+/// What the model gives for every target, at given key values.
+struct Model<'a> {
+    spec: &'a Spec,
+    base: &'a Vehicle,
+    keys: Vec<String>,
+    settings: AverageSettings,
+}
+
+impl Model<'_> {
+    fn vehicle(&self, x: &[f64]) -> Result<Vehicle> {
+        let overrides: Vec<(&str, toml::Value)> = self
+            .keys
+            .iter()
+            .zip(x)
+            .map(|(k, v)| (k.as_str(), toml::Value::Float(*v)))
+            .collect();
+        Ok(self.base.with_params(&overrides)?)
+    }
+
+    fn eval(&self, x: &[f64]) -> Result<Vec<f64>> {
+        let v = self.vehicle(x)?;
+        let avg = Averager::new(&v, self.settings)?;
+        let t = trim(&avg, &TrimRequest::for_vehicle(&v, self.spec.speed_m_s))?;
+        let mut models: Vec<(StateSet, bool, StateSpace)> = Vec::new();
+        let mut out = Vec::with_capacity(self.spec.target.len());
+        for target in &self.spec.target {
+            if let Some(name) = &target.trim {
+                let (_, value, unit) =
+                    t.rows()
+                        .into_iter()
+                        .find(|(n, ..)| n == name)
+                        .ok_or_else(|| {
+                            anyhow!(
+                                "target {}: no trim row {name:?}; rows: {}",
+                                target.name,
+                                t.rows().iter().map(|r| r.0).collect::<Vec<_>>().join(", ")
+                            )
+                        })?;
+                out.push(if unit == "rad" {
+                    value.to_degrees()
+                } else {
+                    value
+                });
+                continue;
+            }
+            let set = set_of(target)?;
+            let ss = match models
+                .iter()
+                .find(|(s, h, _)| *s == set && *h == target.haltere)
+            {
+                Some((.., ss)) => ss.clone(),
+                None => {
+                    let (lin, _) = linearize(&avg, &t, set)?;
+                    let lin = match set {
+                        StateSet::Lateral => {
+                            lin.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?
+                        }
+                        _ => {
+                            lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?
+                        }
+                    };
+                    let lin = if target.haltere {
+                        crate::derivatives::haltere_on(&v, &lin)?
+                    } else {
+                        lin
+                    };
+                    let ss = dissertation_convention(lin)?;
+                    models.push((set, target.haltere, ss.clone()));
+                    ss
+                }
+            };
+            let [row, col] = target.entry.as_ref().ok_or_else(|| anyhow!("no entry"))?;
+            out.push(
+                ss.entry(row, col)
+                    .with_context(|| format!("target {}", target.name))?,
+            );
+        }
+        Ok(out)
+    }
+
+    fn residuals(&self, x: &[f64]) -> Result<Vec<f64>> {
+        Ok(self
+            .eval(x)?
+            .iter()
+            .zip(&self.spec.target)
+            .map(|(m, t)| (m - t.value) / t.sigma_abs())
+            .collect())
+    }
+}
+
+/// Steps of the central differences in the transformed parameters: the trim converges to
+/// 1e-10, so a step of 1e-4 keeps its noise (1e-10 / 1e-4) far below the derivative while
+/// the O(h^2) truncation stays near 1e-8 of it.
+const DIFF_STEP: f64 = 1e-4;
+
+struct Problem<'a> {
+    model: &'a Model<'a>,
+    maps: Vec<Map>,
+    /// Which keys are free in this fit; the rest stay at `x_fixed`.
+    free: Vec<usize>,
+    x_fixed: Vec<f64>,
+    z: DVector<f64>,
+    cache: Option<(DVector<f64>, DMatrix<f64>)>,
+    error: Option<String>,
+    evaluations: usize,
+}
+
+impl Problem<'_> {
+    fn x_of(&self, z: &DVector<f64>) -> Vec<f64> {
+        let mut x = self.x_fixed.clone();
+        for (k, &i) in self.free.iter().enumerate() {
+            x[i] = self.maps[i].x(z[k]);
+        }
+        x
+    }
+
+    fn evaluate(&mut self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let r0 = self.model.residuals(&self.x_of(z))?;
+        let mut j = DMatrix::zeros(r0.len(), self.free.len());
+        for k in 0..self.free.len() {
+            let mut zp = z.clone();
+            let mut zm = z.clone();
+            zp[k] += DIFF_STEP;
+            zm[k] -= DIFF_STEP;
+            let rp = self.model.residuals(&self.x_of(&zp))?;
+            let rm = self.model.residuals(&self.x_of(&zm))?;
+            for i in 0..r0.len() {
+                j[(i, k)] = (rp[i] - rm[i]) / (2.0 * DIFF_STEP);
+            }
+        }
+        self.evaluations += 1 + 2 * self.free.len();
+        Ok((DVector::from_vec(r0), j))
+    }
+}
+
+impl levenberg_marquardt::LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, z: &DVector<f64>) {
+        self.z = z.clone();
+        self.cache = match self.evaluate(z) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                // The optimizer treats a missing residual as a failed step and backs off;
+                // the reason is kept in case the start itself fails.
+                self.error = Some(format!("{e:#}"));
+                None
+            }
+        };
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.z.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        self.cache.as_ref().map(|(r, _)| r.clone())
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        self.cache.as_ref().map(|(_, j)| j.clone())
+    }
+}
+
+/// One fitted key.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Fitted {
+    /// The key.
+    pub key: String,
+    /// Its value in the vehicle file.
+    pub start: f64,
+    /// The calibrated value (the start, when unidentifiable).
+    pub value: f64,
+    /// Bounds used.
+    pub bounds: [f64; 2],
+    /// Cramer-Rao standard deviation, in the key's unit (NaN when unidentifiable).
+    pub cr: f64,
+    /// The same in percent of the value.
+    pub cr_percent: f64,
+    /// Whether the targets determine it; when not, it is fixed at `start`.
+    pub identifiable: bool,
+    /// True when the value sits within 1e-6 of its range of a bound (the bound, not the
+    /// targets, decided it).
+    pub at_bound: bool,
+}
+
+/// One target after the fit.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Residual {
+    /// Target name.
+    pub name: String,
+    /// Where its value comes from.
+    pub source: String,
+    /// The value.
+    pub value: f64,
+    /// Its sigma.
+    pub sigma: f64,
+    /// The model before the fit.
+    pub start_model: f64,
+    /// The calibrated model.
+    pub model: f64,
+    /// `(model - value) / sigma`.
+    pub normalized: f64,
+}
+
+/// The outcome of a calibration.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Calibration {
+    /// Vehicle calibrated.
+    pub vehicle: String,
+    /// The keys.
+    pub parameters: Vec<Fitted>,
+    /// The targets.
+    pub residuals: Vec<Residual>,
+    /// Half the sum of squared normalized residuals, before and after.
+    pub cost_start: f64,
+    /// After the fit.
+    pub cost: f64,
+    /// Correlation matrix of the identifiable keys, in `parameters` order (NaN rows and
+    /// columns for unidentifiable ones).
+    pub correlation: Vec<Vec<f64>>,
+    /// Pairs of keys with |correlation| above [`HIGH_CORRELATION`].
+    pub high_correlations: Vec<(String, String, f64)>,
+    /// Rank of the column-scaled sensitivity matrix of all the keys at the optimum.
+    pub rank: usize,
+    /// Its condition number (largest over smallest singular value).
+    pub condition: f64,
+    /// Model evaluations (trims and linearizations) used.
+    pub evaluations: usize,
+}
+
+/// Runs a calibration; `progress` is told the number of model evaluations so far.
+///
+/// # Errors
+/// An unknown vehicle or key, a start outside the bounds, a vehicle that cannot trim or
+/// linearize at the start.
+pub fn calibrate(spec: &Spec, progress: &dyn Fn(usize)) -> Result<Calibration> {
+    let base = Vehicle::load(&spec.vehicle)?;
+    let mut settings = AverageSettings::default();
+    if let Some(n) = spec.time_steps {
+        settings.time_steps = n;
+    }
+    if let Some(n) = spec.blade_elements {
+        settings.blade_elements = n;
+    }
+    let keys: Vec<String> = spec.free.iter().map(|f| f.key.clone()).collect();
+    let x0: Vec<f64> = keys
+        .iter()
+        .map(|k| key_value(&base, k))
+        .collect::<Result<_>>()?;
+    let mut maps = Vec::new();
+    let mut bounds = Vec::new();
+    for (f, &x) in spec.free.iter().zip(&x0) {
+        let (lo, hi) = match (f.lower, f.upper) {
+            (Some(lo), Some(hi)) => (lo, hi),
+            (lo, hi) => {
+                let (alo, ahi) = allowed_range(&base, &f.key)?;
+                (lo.unwrap_or(alo), hi.unwrap_or(ahi))
+            }
+        };
+        maps.push(Map::new(lo, hi, x).with_context(|| format!("free key {}", f.key))?);
+        bounds.push([lo, hi]);
+    }
+    let model = Model {
+        spec,
+        base: &base,
+        keys: keys.clone(),
+        settings,
+    };
+    let start_model = model.eval(&x0).context("the vehicle as it is")?;
+    let mut free: Vec<usize> = (0..keys.len()).collect();
+    let mut identifiable = vec![true; keys.len()];
+    let mut evaluations = 1;
+    let (x, j_x) = loop {
+        let mut p = Problem {
+            model: &model,
+            maps: maps.clone(),
+            free: free.clone(),
+            x_fixed: x0.clone(),
+            z: DVector::zeros(free.len()),
+            cache: None,
+            error: None,
+            evaluations: 0,
+        };
+        let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x0[i])));
+        levenberg_marquardt::LeastSquaresProblem::set_params(&mut p, &z0);
+        if p.cache.is_none() {
+            bail!(
+                "the model cannot be evaluated at the start: {}",
+                p.error.unwrap_or_default()
+            );
+        }
+        let (done, _report) = levenberg_marquardt::LevenbergMarquardt::new()
+            .with_patience(100)
+            .minimize(p);
+        evaluations += done.evaluations;
+        progress(evaluations);
+        let x = done.x_of(&done.z);
+        // Sensitivities of every key (free or fixed) at the optimum, in the keys' units.
+        let all = Problem {
+            model: &model,
+            maps: maps.clone(),
+            free: (0..keys.len()).collect(),
+            x_fixed: x.clone(),
+            z: DVector::zeros(keys.len()),
+            cache: None,
+            error: None,
+            evaluations: 0,
+        };
+        let z_all = DVector::from_iterator(keys.len(), (0..keys.len()).map(|i| maps[i].z(x[i])));
+        let mut all = all;
+        let (_, j_z) = all.evaluate(&z_all)?;
+        evaluations += all.evaluations;
+        let mut j_x = j_z.clone();
+        for i in 0..keys.len() {
+            let s = maps[i].slope(z_all[i]);
+            j_x.column_mut(i).scale_mut(1.0 / s);
+        }
+        // Lost rank among the still-free keys: fix the key that dominates the weakest
+        // direction and fit again.
+        // Padded with zero rows to at least square, so that with fewer targets than keys
+        // the missing directions appear as zero singular values.
+        let sub = DMatrix::from_fn(j_x.nrows().max(free.len()), free.len(), |r, c| {
+            if r < j_x.nrows() {
+                j_x[(r, free[c])] * x[free[c]].abs().max(f64::MIN_POSITIVE)
+            } else {
+                0.0
+            }
+        });
+        let svd = sub.clone().svd(false, true);
+        let smax = svd.singular_values.max();
+        let (kmin, smin) =
+            svd.singular_values
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f64::INFINITY),
+                    |a, (k, s)| if *s < a.1 { (k, *s) } else { a },
+                );
+        if free.len() > 1 && (smin <= RANK_TOLERANCE * smax || !smin.is_finite())
+            || free.len() == 1 && smax == 0.0
+        {
+            let v_t = svd
+                .v_t
+                .as_ref()
+                .ok_or_else(|| anyhow!("no singular vectors"))?;
+            let weakest = (0..free.len())
+                .max_by(|a, b| v_t[(kmin, *a)].abs().total_cmp(&v_t[(kmin, *b)].abs()))
+                .unwrap_or(0);
+            identifiable[free[weakest]] = false;
+            free.remove(weakest);
+            if free.is_empty() {
+                break (x0.clone(), j_x);
+            }
+            continue;
+        }
+        break (x, j_x);
+    };
+    let n = keys.len();
+    // Rank and condition of all keys' column-scaled sensitivities.
+    let scaled = DMatrix::from_fn(j_x.nrows().max(n), n, |r, c| {
+        if r < j_x.nrows() {
+            j_x[(r, c)] * x[c].abs().max(f64::MIN_POSITIVE)
+        } else {
+            0.0
+        }
+    });
+    let sv = scaled.svd(false, false).singular_values;
+    let smax = sv.max();
+    let rank = sv.iter().filter(|s| **s > RANK_TOLERANCE * smax).count();
+    let condition = smax / sv.min();
+    // Covariance of the identifiable keys.
+    let idx: Vec<usize> = (0..n).filter(|i| identifiable[*i]).collect();
+    let ji = DMatrix::from_fn(j_x.nrows(), idx.len(), |r, c| j_x[(r, idx[c])]);
+    let fisher = ji.transpose() * &ji;
+    let cov = fisher
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| anyhow!("the information matrix of the identifiable keys is singular"))?;
+    let mut cr = vec![f64::NAN; n];
+    let mut correlation = vec![vec![f64::NAN; n]; n];
+    for (a, &i) in idx.iter().enumerate() {
+        cr[i] = cov[(a, a)].sqrt();
+        for (b, &j) in idx.iter().enumerate() {
+            correlation[i][j] = cov[(a, b)] / (cov[(a, a)] * cov[(b, b)]).sqrt();
+        }
+    }
+    let mut high_correlations = Vec::new();
+    for (a, &i) in idx.iter().enumerate() {
+        for &j in &idx[a + 1..] {
+            if correlation[i][j].abs() > HIGH_CORRELATION {
+                high_correlations.push((keys[i].clone(), keys[j].clone(), correlation[i][j]));
+            }
+        }
+    }
+    let final_model = model.eval(&x)?;
+    evaluations += 1;
+    let residuals: Vec<Residual> = spec
+        .target
+        .iter()
+        .zip(start_model.iter().zip(&final_model))
+        .map(|(t, (s, m))| Residual {
+            name: t.name.clone(),
+            source: t.source.clone(),
+            value: t.value,
+            sigma: t.sigma_abs(),
+            start_model: *s,
+            model: *m,
+            normalized: (m - t.value) / t.sigma_abs(),
+        })
+        .collect();
+    let cost_of = |m: &[f64]| {
+        0.5 * m
+            .iter()
+            .zip(&spec.target)
+            .map(|(m, t)| ((m - t.value) / t.sigma_abs()).powi(2))
+            .sum::<f64>()
+    };
+    let parameters = (0..n)
+        .map(|i| {
+            let [lo, hi] = bounds[i];
+            let span = if lo.is_finite() && hi.is_finite() {
+                hi - lo
+            } else {
+                x[i].abs().max(f64::MIN_POSITIVE)
+            };
+            Fitted {
+                key: keys[i].clone(),
+                start: x0[i],
+                value: x[i],
+                bounds: bounds[i],
+                cr: cr[i],
+                cr_percent: 100.0 * cr[i] / x[i].abs(),
+                identifiable: identifiable[i],
+                at_bound: (x[i] - lo).abs() < 1e-6 * span || (hi - x[i]).abs() < 1e-6 * span,
+            }
+        })
+        .collect();
+    Ok(Calibration {
+        vehicle: base.name().to_string(),
+        parameters,
+        residuals,
+        cost_start: cost_of(&start_model),
+        cost: cost_of(&final_model),
+        correlation,
+        high_correlations,
+        rank,
+        condition,
+        evaluations,
+    })
+}
+
+/// The text of a vehicle file: an embedded vehicle by name, or a file by path.
+///
+/// # Errors
+/// An unknown name or unreadable file.
+pub fn vehicle_text(name_or_path: &str) -> Result<String> {
+    if let Some((_, t)) = haltere_flight::vehicle::EMBEDDED
+        .iter()
+        .find(|(n, _)| *n == name_or_path)
+    {
+        return Ok((*t).to_string());
+    }
+    std::fs::read_to_string(name_or_path).with_context(|| format!("reading vehicle {name_or_path}"))
+}
+
+impl Calibration {
+    /// The vehicle file's text with each calibrated key's value replaced, and a comment
+    /// above it: the old value, the targets, the bound and the final cost. `command` is the
+    /// command that reproduces it. Only keys written as plain `key = value` lines inside
+    /// their `[table]` can be rewritten.
+    ///
+    /// # Errors
+    /// A key that is not such a line.
+    pub fn rewrite(&self, text: &str, command: &str) -> Result<String> {
+        let targets = self
+            .residuals
+            .iter()
+            .map(|r| r.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        for p in self.parameters.iter().filter(|p| p.identifiable) {
+            let (table, key) = p
+                .key
+                .rsplit_once('.')
+                .ok_or_else(|| anyhow!("{}: not a [table] key", p.key))?;
+            let mut in_table = false;
+            let mut at = None;
+            for (i, l) in lines.iter().enumerate() {
+                let t = l.trim();
+                if t.starts_with('[') {
+                    in_table = t.trim_matches(['[', ']']).trim() == table;
+                    continue;
+                }
+                if in_table && t.split_once('=').is_some_and(|(k, _)| k.trim() == key) {
+                    at = Some(i);
+                    break;
+                }
+            }
+            let i = at.ok_or_else(|| {
+                anyhow!(
+                    "{}: no plain `{key} = value` line in [{table}] to rewrite",
+                    p.key
+                )
+            })?;
+            let indent: String = lines[i].chars().take_while(|c| c.is_whitespace()).collect();
+            lines[i] = format!("{indent}{key} = {:e}", p.value);
+            lines.insert(
+                i,
+                format!(
+                    "{indent}# Calibrated by `{command}`: was {:e}; fitted to {targets}; bounds \
+                     [{:e}, {:e}]; Cramer-Rao {:.1} %; final cost {:.4} (from {:.4}).",
+                    p.start, p.bounds[0], p.bounds[1], p.cr_percent, self.cost, self.cost_start
+                ),
+            );
+        }
+        let mut out = lines.join("\n");
+        out.push('\n');
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn maps_keep_values_inside_their_bounds_and_invert() {
+        for m in [
+            Map::new(1e-13, 1e-11, 5.9e-13).expect("inside"),
+            Map::new(-1e-3, 1e-3, -2.7e-4).expect("inside"),
+            Map::new(0.0, f64::INFINITY, 5.9e-13).expect("inside"),
+            Map::new(f64::NEG_INFINITY, 0.0, -2.7e-4).expect("inside"),
+        ] {
+            for z in [-30.0, -3.0, 0.0, 0.7, 3.0, 30.0] {
+                let x = m.x(z);
+                assert!(x.is_finite(), "{m:?} {z}");
+                // the inverse, and the slope against a central difference (h = 1e-6:
+                // truncation ~1e-12 relative)
+                if z.abs() < 10.0 {
+                    assert!((m.z(x) - z).abs() < 1e-9, "{m:?} {z}");
+                    let h = 1e-6;
+                    let fd = (m.x(z + h) - m.x(z - h)) / (2.0 * h);
+                    assert!(
+                        (fd - m.slope(z)).abs() <= 1e-6 * fd.abs().max(1e-300),
+                        "{m:?} {z}"
+                    );
+                }
+            }
+        }
+        assert!(Map::new(1.0, 2.0, 3.0).is_err());
+    }
+
+    #[test]
+    fn allowed_ranges_are_read_from_the_validation() {
+        let v = Vehicle::load("drosophila-male").expect("embedded");
+        assert_eq!(
+            allowed_range(&v, "body.inertia_yy_kg_m2").expect("range"),
+            (0.0, f64::INFINITY)
+        );
+        assert!(allowed_range(&v, "body.no_such_key").is_err());
+        assert_eq!(key_value(&v, "hinge.dz_m").expect("value"), -2.748e-4);
+    }
+
+    const SPEC: &str = r#"
+vehicle = "drosophila-male"
+time_steps = 48
+blade_elements = 6
+[[free]]
+key = "body.inertia_yy_kg_m2"
+[[target]]
+name = "Mq"
+entry = ["q", "q"]
+value = -6.0
+sigma_percent = 5.0
+"#;
+
+    #[test]
+    fn bad_files_are_refused_by_field() {
+        assert!(Spec::parse(SPEC, "t").is_ok());
+        let e = Spec::parse(&SPEC.replace("sigma_percent = 5.0", ""), "t").expect_err("no sigma");
+        assert!(e.to_string().contains("target Mq: sigma = NaN"), "{e}");
+        let e =
+            Spec::parse(&SPEC.replace("entry = [\"q\", \"q\"]", ""), "t").expect_err("no entry");
+        assert!(e.to_string().contains("exactly one of entry"), "{e}");
+        let e = Spec::parse(
+            &SPEC.replace("[[free]]\nkey = \"body.inertia_yy_kg_m2\"", ""),
+            "t",
+        )
+        .expect_err("nothing free");
+        assert!(format!("{e:#}").contains("free"), "{e:#}");
+        let e = Spec::parse(&format!("{SPEC}\nset = \"sideways\""), "t").expect_err("bad set");
+        assert!(
+            format!("{e:#}").contains("set = \"sideways\"; expected"),
+            "{e:#}"
+        );
+        let e = Spec::parse(&format!("vehicel = \"x\"\n{SPEC}"), "t").expect_err("unknown");
+        assert!(
+            format!("{e:#}").contains("unknown field `vehicel`"),
+            "{e:#}"
+        );
+    }
+
+    /// Targets computed from the vehicle itself at known key values: the calibration from a
+    /// perturbed start must return those values, within their Cramer-Rao bounds.
+    #[test]
+    fn recovers_known_parameters_from_its_own_linearization() {
+        let v = Vehicle::load("drosophila-male").expect("embedded");
+        let truth = [("body.inertia_yy_kg_m2", 7.0e-13), ("hinge.dz_m", -2.2e-4)];
+        let mut spec = Spec::parse(SPEC, "t").expect("valid");
+        spec.free = truth
+            .iter()
+            .map(|(k, _)| Free {
+                key: k.to_string(),
+                lower: None,
+                upper: None,
+            })
+            .collect();
+        spec.free[1].lower = Some(-1e-3);
+        spec.free[1].upper = Some(1e-4);
+        spec.target = ["Mq", "Mu", "M_beta", "M_phioff", "Xu"]
+            .iter()
+            .zip([
+                ("q", "q"),
+                ("q", "u"),
+                ("q", "beta"),
+                ("q", "phi_off"),
+                ("u", "u"),
+            ])
+            .map(|(n, (r, c))| Target {
+                name: n.to_string(),
+                set: None,
+                entry: Some([r.to_string(), c.to_string()]),
+                haltere: false,
+                trim: None,
+                value: 0.0,
+                sigma: None,
+                sigma_percent: Some(2.0),
+                source: "our own linearization at the true keys".into(),
+            })
+            .collect();
+        // The true model, through the same evaluation the calibration uses.
+        let truth_vehicle = v
+            .with_params(&truth.map(|(k, x)| (k, toml::Value::Float(x))))
+            .expect("valid");
+        let model = Model {
+            spec: &spec,
+            base: &truth_vehicle,
+            keys: vec![],
+            settings: AverageSettings {
+                time_steps: 48,
+                blade_elements: 6,
+                ..Default::default()
+            },
+        };
+        let values = model.eval(&[]).expect("evaluates");
+        for (t, x) in spec.target.iter_mut().zip(values) {
+            t.value = x;
+        }
+        let c = calibrate(&spec, &|_| {}).expect("fits");
+        assert!(c.cost < 1e-8, "noise-free targets are met: cost {}", c.cost);
+        for (p, (_, x)) in c.parameters.iter().zip(truth) {
+            assert!(p.identifiable, "{}", p.key);
+            assert!(p.start != x, "the start is perturbed");
+            // Noise-free targets: the error is the optimizer's, far inside one CR sigma.
+            assert!(
+                (p.value - x).abs() < p.cr,
+                "{}: {} against {x} (CR {})",
+                p.key,
+                p.value,
+                p.cr
+            );
+            assert!(
+                (p.value - x).abs() < 1e-4 * x.abs(),
+                "{}: {} against {x}",
+                p.key,
+                p.value
+            );
+        }
+        assert_eq!(c.rank, 2);
+    }
+
+    /// The roll inertia does not enter the longitudinal model: it must be reported as
+    /// unidentifiable and left at its value, and the pitch inertia still fitted.
+    #[test]
+    fn an_unidentifiable_parameter_is_reported_and_fixed() {
+        let mut spec = Spec::parse(SPEC, "t").expect("valid");
+        spec.free.push(Free {
+            key: "body.inertia_xx_kg_m2".into(),
+            lower: None,
+            upper: None,
+        });
+        let c = calibrate(&spec, &|_| {}).expect("fits");
+        let yy = &c.parameters[0];
+        let xx = &c.parameters[1];
+        assert!(yy.identifiable && !xx.identifiable, "{c:#?}");
+        assert_eq!(xx.value, xx.start);
+        assert!(xx.cr.is_nan());
+        assert_eq!(c.rank, 1);
+        assert!(
+            c.residuals[0].normalized.abs() < 1e-6,
+            "one key meets one target"
+        );
+        let text = crate::calibrate::tests::male_text();
+        let out = c
+            .rewrite(&text, "haltere calibrate t.toml")
+            .expect("rewrites");
+        let again = Vehicle::from_toml_str(&out, "calibrated").expect("valid file");
+        assert_eq!(again.spec.body.inertia_yy_kg_m2, yy.value);
+        assert_eq!(again.spec.body.inertia_xx_kg_m2, xx.start);
+        assert!(
+            out.contains("# Calibrated by `haltere calibrate t.toml`: was 5.9e-13"),
+            "{out}"
+        );
+    }
+
+    fn male_text() -> String {
+        haltere_flight::vehicle::EMBEDDED
+            .iter()
+            .find(|(n, _)| *n == "drosophila-male")
+            .map(|(_, t)| t.to_string())
+            .unwrap_or_default()
+    }
+}
