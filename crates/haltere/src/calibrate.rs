@@ -1049,6 +1049,26 @@ sigma_percent = 5.0
         );
     }
 
+    /// The committed calibration files (the findings the README and notes cite) are valid
+    /// and name keys the vehicles have.
+    #[test]
+    fn committed_calibration_files_are_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calibrations");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).expect("calibrations/") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let spec = Spec::load(&path).expect("valid");
+                let v = Vehicle::load(&spec.vehicle).expect("vehicle");
+                for f in &spec.free {
+                    key_value(&v, &f.key).expect("a numeric key");
+                }
+                n += 1;
+            }
+        }
+        assert!(n >= 2, "{n} calibration files");
+    }
+
     fn male_text() -> String {
         haltere_flight::vehicle::EMBEDDED
             .iter()
