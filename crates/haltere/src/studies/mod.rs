@@ -1,7 +1,8 @@
 //! The studies that reproduce the dissertation, chapter by chapter.
 //!
 //! A study is a TOML file in `studies/` (embedded by name; any other path works too): `name`,
-//! `title`, `chapter`, `kind` and `[parameters]`. The kind selects the chapter module that
+//! `title`, `chapter`, `kind`, `[parameters]` and `[calibration_targets]` (the published
+//! entries that set a vehicle parameter, counted apart in the report). The kind selects the chapter module that
 //! runs it. Chapter modules import only the shared study modules ([`common`],
 //! [`convention`], [`lateral`]), the published numbers ([`crate::published`]) and the
 //! pipelines ([`crate::pipeline`]), never another chapter.
@@ -118,7 +119,17 @@ pub struct StudyFile {
     /// Settings.
     #[serde(default)]
     pub parameters: Params,
+    /// Published entries (comparison keys without the study prefix) that set a vehicle
+    /// parameter, and the parameter each set: their comparisons get the role
+    /// `calibration_target`. At most [`MAX_CALIBRATION_SHARE`] of the study's numeric
+    /// comparisons.
+    #[serde(default)]
+    pub calibration_targets: std::collections::BTreeMap<String, String>,
 }
+
+/// The largest share of a study's numeric comparisons that may be calibration targets: the
+/// rest are the held-out check, and must be the majority.
+pub const MAX_CALIBRATION_SHARE: f64 = 0.25;
 
 impl StudyFile {
     /// Parses a study file.
@@ -157,7 +168,10 @@ impl StudyFile {
     /// study, becomes a failed result of this study alone.
     pub fn run(&self, published: &toml::Table) -> StudyResult {
         let mut r = StudyResult::new(&self.name, &self.title, self.chapter);
-        let out = guarded(|| self.run_kind(published, &mut r));
+        let out = guarded(|| {
+            self.run_kind(published, &mut r)?;
+            self.mark_calibration_targets(&mut r)
+        });
         match out {
             Ok(()) => r,
             Err(e) => {
@@ -167,6 +181,40 @@ impl StudyFile {
                 f
             }
         }
+    }
+
+    /// Gives the declared calibration targets their role.
+    ///
+    /// # Errors
+    /// A declared key that names no comparison of the study, or more targets than
+    /// [`MAX_CALIBRATION_SHARE`] of its numeric comparisons.
+    fn mark_calibration_targets(&self, r: &mut StudyResult) -> Result<()> {
+        let n = r.comparisons.len();
+        let allowed = (MAX_CALIBRATION_SHARE * n as f64).floor() as usize;
+        if self.calibration_targets.len() > allowed {
+            bail!(
+                "{}: {} calibration targets of {n} numeric comparisons; at most {allowed} \
+                 ({:.0} %) may be, the rest being the held-out check",
+                self.name,
+                self.calibration_targets.len(),
+                100.0 * MAX_CALIBRATION_SHARE
+            );
+        }
+        for (key, parameter) in &self.calibration_targets {
+            let full = format!("{}/{key}", self.name);
+            let c = r
+                .comparisons
+                .iter_mut()
+                .find(|c| c.key == full)
+                .with_context(|| {
+                    format!(
+                        "{}: calibration target {key:?} names no comparison",
+                        self.name
+                    )
+                })?;
+            *c = c.clone().calibration_target(parameter);
+        }
+        Ok(())
     }
 
     fn run_kind(&self, published: &toml::Table, r: &mut StudyResult) -> Result<()> {

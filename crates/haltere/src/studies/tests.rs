@@ -508,3 +508,32 @@ fn a_failed_fit_gives_one_row_per_published_entry() {
     assert_eq!(r.comparisons[0].key, "x/identified/coupled/Lp");
     assert_eq!(r.comparisons[0].theirs, -177.0);
 }
+
+#[test]
+fn declared_calibration_targets_must_exist_and_stay_a_minority() {
+    let mut s = short("ch7-reachability");
+    s.calibration_targets
+        .insert("no/such/key".into(), "body.mass_kg".into());
+    let r = s.run(&doc());
+    let e = r.error.expect("an unknown target fails the study");
+    assert!(
+        e.contains("calibration target \"no/such/key\" names no comparison"),
+        "{e}"
+    );
+    let mut s = short("ch7-reachability");
+    for k in [
+        "ours/u1/det_sqrt_gramian",
+        "ours/u2/det_sqrt_gramian",
+        "ours/u3/det_sqrt_gramian",
+        "ours/u4/det_sqrt_gramian",
+        "ours/u1/frobenius_sqrt_gramian",
+    ] {
+        s.calibration_targets.insert(k.into(), "x".into());
+    }
+    let r = s.run(&doc());
+    let e = r.error.expect("too many targets fail the study");
+    assert!(
+        e.contains("5 calibration targets of 16 numeric comparisons; at most 4"),
+        "{e}"
+    );
+}

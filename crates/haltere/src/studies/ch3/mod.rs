@@ -95,11 +95,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             t.inputs
                 .get(haltere_flight::kinematics::Input::Phi)
                 .to_degrees()
-        ))
-        .calibration_target(
-            "kinematics.stroke_amplitude_deg (Phi0 of Table 3.4; the vehicle trims heave by \
-             frequency, so Phi0 stays at the published value)",
-        ),
+        )),
     );
     r.compare(
         Comparison::new(
@@ -116,8 +112,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         .because(
             "the dissertation evaluates the arm as r_a = 3/4 R; ours is the lift-weighted arm \
              and the vehicle's hinge offset dz",
-        )
-        .calibration_target("hinge.dz_m (|dz| = |M_beta| I_yy / (m g))"),
+        ),
     );
     for (k, x) in [
         ("z_f", hd.z_f),

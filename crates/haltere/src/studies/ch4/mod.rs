@@ -50,10 +50,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             "the dissertation evaluates eq 4.5 with C_L = 1.8; ours uses the vehicle file's \
              trimmed effective C_L = {:.3}, arm and inertia",
             hd.lift_coefficient
-        ))
-        .calibration_target(
-            "wing.area_m2 (r2^2 S from the coefficient 8.84e-9 C_L N m/rad of eq 4.5)",
-        ),
+        )),
     );
     r.number("analytic/L_Phi_d_complete", hd.l_phi_d_complete);
 
