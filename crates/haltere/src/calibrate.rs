@@ -32,6 +32,11 @@
 //! sigma = 1.0
 //! ```
 //!
+//! Targets are taken at the trim by default. With `trimmed = false` they are taken at the
+//! vehicle's nominal inputs, with `[inputs]` overriding some (`f` in Hz, angles in deg),
+//! at zero attitude and body velocity, untrimmed: the derivatives of the averaged loads as
+//! Chapter 5 evaluates Table 5.1 (trim rows are then refused).
+//!
 //! The cost is half the sum of squared normalized residuals `(model - value) / sigma`,
 //! minimized by Levenberg-Marquardt (the `levenberg-marquardt` crate, after Moré 1978) over
 //! transformed parameters that keep each key inside its bounds (a logistic map between
@@ -118,10 +123,20 @@ pub struct Spec {
     pub time_steps: Option<usize>,
     /// Blade elements per wing (default: the model's).
     pub blade_elements: Option<usize>,
+    /// Take the targets at the trim (default) or, when false, at fixed inputs, untrimmed.
+    #[serde(default = "yes")]
+    pub trimmed: bool,
+    /// With `trimmed = false`: inputs by name (`f` in Hz, angles in deg) over the nominal.
+    #[serde(default)]
+    pub inputs: std::collections::BTreeMap<String, f64>,
     /// The free keys.
     pub free: Vec<Free>,
     /// The targets.
     pub target: Vec<Target>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Spec {
@@ -147,6 +162,30 @@ impl Spec {
                     f.key
                 );
             }
+        }
+        ensure!(
+            s.trimmed || !s.target.iter().any(|t| t.trim.is_some()),
+            "{source}: trim targets need trimmed = true"
+        );
+        ensure!(
+            s.trimmed || s.speed_m_s == 0.0,
+            "{source}: trimmed = false is taken in hover; speed_m_s = {} must be 0",
+            s.speed_m_s
+        );
+        ensure!(
+            s.inputs.is_empty() || !s.trimmed,
+            "{source}: [inputs] apply only with trimmed = false"
+        );
+        for (name, value) in &s.inputs {
+            let known = haltere_flight::kinematics::Input::from_name(name).is_some();
+            ensure!(
+                known,
+                "{source}: [inputs] {name}: not an input name (f, Phi, beta, phi_off, u_d, ...)"
+            );
+            ensure!(
+                value.is_finite(),
+                "{source}: [inputs] {name} = {value} must be finite"
+            );
         }
         for t in &s.target {
             let n = &t.name;
@@ -352,7 +391,25 @@ impl Model<'_> {
     fn eval(&self, x: &[f64]) -> Result<Vec<f64>> {
         let v = self.vehicle(x)?;
         let avg = Averager::new(&v, self.settings)?;
-        let t = trim(&avg, &TrimRequest::for_vehicle(&v, self.spec.speed_m_s))?;
+        let mut t = trim(&avg, &TrimRequest::for_vehicle(&v, self.spec.speed_m_s))?;
+        if !self.spec.trimmed {
+            // The linearization point: the given inputs at zero attitude and velocity. The
+            // trim above only supplies the rest of the record (its residuals are not used).
+            let mut inputs = v.nominal_inputs();
+            for (name, value) in &self.spec.inputs {
+                let input = haltere_flight::kinematics::Input::from_name(name)
+                    .ok_or_else(|| anyhow!("[inputs] {name}: not an input"))?;
+                let si = if input.unit() == "rad" {
+                    value.to_radians()
+                } else {
+                    *value
+                };
+                inputs.set(input, si);
+            }
+            t.inputs = inputs;
+            t.theta_rad = 0.0;
+            t.velocity_m_s = [0.0; 3];
+        }
         let mut models: Vec<(StateSet, bool, StateSpace)> = Vec::new();
         let mut out = Vec::with_capacity(self.spec.target.len());
         for target in &self.spec.target {
@@ -927,6 +984,21 @@ sigma_percent = 5.0
         let e = Spec::parse(&format!("{SPEC}\nset = \"sideways\""), "t").expect_err("bad set");
         assert!(
             format!("{e:#}").contains("set = \"sideways\"; expected"),
+            "{e:#}"
+        );
+        let e = Spec::parse(&format!("trimmed = false\n{SPEC}\n[[target]]\nname = \"f\"\ntrim = \"f\"\nvalue = 1.0\nsigma = 1.0\n"), "t")
+            .expect_err("trim target untrimmed");
+        assert!(
+            format!("{e:#}").contains("trim targets need trimmed = true"),
+            "{e:#}"
+        );
+        let e = Spec::parse(
+            &format!("trimmed = false\n[inputs]\nfreq = 200.0\n{SPEC}"),
+            "t",
+        )
+        .expect_err("unknown input");
+        assert!(
+            format!("{e:#}").contains("[inputs] freq: not an input name"),
             "{e:#}"
         );
         let e = Spec::parse(&format!("vehicel = \"x\"\n{SPEC}"), "t").expect_err("unknown");
