@@ -993,7 +993,7 @@ sigma_percent = 5.0
             "{e:#}"
         );
         let e = Spec::parse(
-            &format!("trimmed = false\n[inputs]\nfreq = 200.0\n{SPEC}"),
+            &format!("trimmed = false\ninputs = {{ freq = 200.0 }}\n{SPEC}"),
             "t",
         )
         .expect_err("unknown input");
