@@ -93,6 +93,59 @@ impl Vehicle {
         Self::from_spec(spec, source)
     }
 
+    /// A copy of this vehicle with some keys of its file set to new values, validated
+    /// again exactly as a file is: each key is a dotted TOML path (`body.mass_kg`,
+    /// `kinematics.pitch.amplitude_deg`), each value in the file's units. Errors name the
+    /// vehicle's source as the file.
+    ///
+    /// ```
+    /// use haltere_flight::Vehicle;
+    /// let v = Vehicle::load("drosophila-male")?;
+    /// let heavy = v.with_params(&[("body.mass_kg", toml::Value::Float(1.5e-6))])?;
+    /// assert_eq!(heavy.mass_kg(), 1.5e-6);
+    /// let e = v.with_params(&[("body.mass_kg", toml::Value::Float(-1.0))]).unwrap_err();
+    /// assert!(e.to_string().contains("body.mass_kg = -1 is outside the allowed range"));
+    /// # Ok::<(), haltere_flight::FlightError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`FlightError::Parse`] for a path that does not lead through the file's tables, an
+    /// unknown key or a value of the wrong type; [`FlightError::OutOfRange`] for a value
+    /// outside its allowed range.
+    pub fn with_params<K: AsRef<str>>(
+        &self,
+        overrides: &[(K, toml::Value)],
+    ) -> Result<Self, FlightError> {
+        let parse_err = |message: String| FlightError::Parse {
+            path: self.source.clone(),
+            message,
+        };
+        let mut doc = toml::Table::try_from(&self.spec)
+            .map_err(|e| parse_err(format!("the vehicle cannot be written as TOML: {e}")))?;
+        for (key, value) in overrides {
+            let key = key.as_ref();
+            let mut parts: Vec<&str> = key.split('.').map(str::trim).collect();
+            let last = parts.pop().unwrap_or_default();
+            if last.is_empty() || parts.iter().any(|p| p.is_empty()) {
+                return Err(parse_err(format!("{key:?} is not a dotted key path")));
+            }
+            let mut table = &mut doc;
+            for (depth, part) in parts.iter().enumerate() {
+                let here = parts[..=depth].join(".");
+                table = table
+                    .get_mut(*part)
+                    .ok_or_else(|| parse_err(format!("{key}: the file has no table [{here}]")))?
+                    .as_table_mut()
+                    .ok_or_else(|| parse_err(format!("{key}: {here} is not a table")))?;
+            }
+            table.insert(last.to_string(), value.clone());
+        }
+        let spec: VehicleFile = toml::Value::Table(doc)
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_err(e.to_string().trim_end().replace('\n', " | ")))?;
+        Self::from_spec(spec, &self.source)
+    }
+
     /// The vehicle's short name.
     pub fn name(&self) -> &str {
         &self.spec.name
@@ -358,6 +411,64 @@ mod tests {
                 && e.contains("inverse"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn with_params_sets_keys_and_validates_like_a_file() {
+        use toml::Value::{Float, Integer};
+        let v = Vehicle::load("drosophila-male").unwrap();
+        let w = v
+            .with_params(&[
+                ("body.inertia_yy_kg_m2", Float(6e-13)),
+                ("kinematics.pitch.amplitude_deg", Float(40.0)),
+                ("haltere.filter_order", Integer(3)),
+            ])
+            .unwrap();
+        assert_eq!(w.spec.body.inertia_yy_kg_m2, 6e-13);
+        assert_eq!(w.inertia_s[(1, 1)], 6e-13);
+        assert_eq!(w.spec.haltere.filter_order, 3);
+        assert_eq!(w.source, v.source);
+        // Everything else is the original file, value for value.
+        let restored = w
+            .with_params(&[
+                ("body.inertia_yy_kg_m2", Float(v.spec.body.inertia_yy_kg_m2)),
+                (
+                    "kinematics.pitch.amplitude_deg",
+                    toml::Table::try_from(&v.spec).unwrap()["kinematics"]["pitch"]
+                        ["amplitude_deg"]
+                        .clone(),
+                ),
+                ("haltere.filter_order", Integer(v.spec.haltere.filter_order as i64)),
+            ])
+            .unwrap();
+        assert_eq!(
+            toml::to_string(&restored.spec).unwrap(),
+            toml::to_string(&v.spec).unwrap()
+        );
+        // The same message as a file with that value.
+        let e = v
+            .with_params(&[("kinematics.stroke_amplitude_deg", Float(95.0))])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            Vehicle::from_toml_str(
+                &with_value("kinematics.stroke_amplitude_deg", Float(95.0)),
+                "drosophila-male"
+            )
+            .unwrap_err()
+            .to_string()
+        );
+        assert!(e.starts_with("drosophila-male: kinematics.stroke_amplitude_deg = 95 "), "{e}");
+        for (key, says) in [
+            ("body.mass", "unknown field `mass`"),
+            ("bodyy.mass_kg", "no table [bodyy]"),
+            ("body.mass_kg.x", "body.mass_kg is not a table"),
+            ("body.", "not a dotted key path"),
+        ] {
+            let e = v.with_params(&[(key, Float(1.0))]).unwrap_err().to_string();
+            assert!(e.starts_with("drosophila-male: ") && e.contains(says), "{key}: {e}");
+        }
     }
 
     #[test]
