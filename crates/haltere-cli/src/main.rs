@@ -36,6 +36,8 @@ enum Command {
     Floquet(cmd::floquet::Args),
     /// Identify a linear model from a recorded run (frequency-domain, CIFER cost).
     Identify(cmd::identify::Args),
+    /// Trim and poles of many variants of one vehicle (a CSV of overrides), on every core.
+    Sweep(cmd::sweep::Args),
     /// Every study of the dissertation: index.html, results.json and figures in one folder.
     Reproduce(cmd::reproduce::Args),
     /// One study of the dissertation, by name or file.
@@ -96,6 +98,7 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Floquet(args) => cmd::floquet::run(&args),
         Command::Identify(args) => cmd::identify::run(&args),
+        Command::Sweep(args) => cmd::sweep::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Study(args) => cmd::study::run(&args),
     };

@@ -57,6 +57,11 @@ pub const STATE_HEADERS: [&str; N_STATE] = [
     "z_d_m",
 ];
 
+/// The units of [`STATE_HEADERS`].
+pub const STATE_UNITS: [&str; N_STATE] = [
+    "m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "rad", "rad", "rad", "m", "m", "m",
+];
+
 /// State names without units.
 pub const STATE_NAMES: [&str; N_STATE] = [
     "u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "north", "east", "down",
@@ -243,21 +248,43 @@ impl Record {
         h
     }
 
+    /// The unit of each column of [`Record::to_csv`] (`""` for a dimensionless one).
+    pub fn csv_units(&self) -> Vec<&'static str> {
+        let mut u = vec!["s"];
+        u.extend(STATE_UNITS);
+        for &c in &self.channels {
+            u.extend([c.unit(); 3]);
+        }
+        u
+    }
+
+    /// The values of each row of [`Record::to_csv`], unrounded: `t_s`, the twelve states
+    /// and, for each channel, the sweep, the command (point A) and the wings' input held
+    /// over the sample's stroke.
+    pub fn csv_rows(&self) -> impl Iterator<Item = Vec<f64>> + '_ {
+        self.t_s
+            .iter()
+            .zip(&self.states)
+            .enumerate()
+            .map(|(k, (t, x))| {
+                let mut row = Vec::with_capacity(1 + x.len() + 3 * self.channels.len());
+                row.push(*t);
+                row.extend(x.iter().copied());
+                if let Some(s) = self.strokes.get(self.stroke_of_sample[k]) {
+                    row.extend(self.input_values(s));
+                }
+                row
+            })
+    }
+
     /// The time history as CSV: `t_s`, the twelve states and, for each channel, the sweep,
     /// the command (point A) and the wings' input held over the sample's stroke.
     pub fn to_csv(&self) -> String {
         let mut out = self.csv_headers().join(",");
         out.push('\n');
-        for (k, (t, x)) in self.t_s.iter().zip(&self.states).enumerate() {
-            out.push_str(&format!("{t:.9e}"));
-            for v in x {
-                out.push_str(&format!(",{v:.9e}"));
-            }
-            if let Some(s) = self.strokes.get(self.stroke_of_sample[k]) {
-                for v in self.input_values(s) {
-                    out.push_str(&format!(",{v:.9e}"));
-                }
-            }
+        for row in self.csv_rows() {
+            let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+            out.push_str(&cells.join(","));
             out.push('\n');
         }
         out

@@ -238,3 +238,84 @@ pub struct Reach {
     /// The reachable ellipsoid's axes for unit input energy.
     pub ellipsoid_axes: Vec<EllipsoidAxis>,
 }
+
+/// Negates the named inputs of a model (recorded in its provenance), so that a loop
+/// through a negative control derivative is a negative-feedback loop.
+///
+/// # Errors
+/// An input the model does not have.
+pub fn reverse_signs<S: AsRef<str>>(model: &mut StateSpace, inputs: &[S]) -> Result<()> {
+    for u in inputs {
+        let u = u.as_ref();
+        let unit = model.unit(u).to_string();
+        model.scale_input(u, -1.0, &unit)?;
+        model.provenance.insert(
+            format!("sign_reversed_{u}"),
+            "input negated for analysis".into(),
+        );
+    }
+    Ok(())
+}
+
+/// The reachability of one choice of inputs on a sub-system of states (all states when
+/// `states` is empty), angle inputs measured in `unit`.
+///
+/// # Errors
+/// Unknown names, a non-angle input with `unit`, or no gramian (A not Hurwitz).
+pub fn reach(
+    mut ss: StateSpace,
+    inputs: &[&str],
+    states: &[&str],
+    unit: AngleUnit,
+) -> Result<Reach> {
+    let states = sub_states(&ss, states);
+    let states_ref: Vec<&str> = states.iter().map(String::as_str).collect();
+    convert_inputs(&mut ss, inputs, unit)?;
+    let c = haltere_lti::control::combination(&ss, &states_ref, inputs)?;
+    let Some(r) = &c.reachability else {
+        bail!(
+            "{}",
+            c.reachability_error
+                .clone()
+                .unwrap_or_else(|| "no gramian".to_string())
+        );
+    };
+    Ok(Reach {
+        combination: (&c).into(),
+        states,
+        input_units: unit,
+        sqrt_gramian: r.sqrt_gramian.clone(),
+        ellipsoid_axes: r.axes.clone(),
+    })
+}
+
+/// Every non-empty combination of a choice of inputs ranked by det(X_c^(1/2)), with the
+/// combinations themselves; states and units as [`reach`].
+///
+/// # Errors
+/// Unknown names, a non-angle input with `unit`.
+pub fn reach_ranking(
+    mut ss: StateSpace,
+    inputs: &[&str],
+    states: &[&str],
+    unit: AngleUnit,
+) -> Result<(ReachRanking, Vec<Combination>)> {
+    let states = sub_states(&ss, states);
+    let states_ref: Vec<&str> = states.iter().map(String::as_str).collect();
+    convert_inputs(&mut ss, inputs, unit)?;
+    let combos = haltere_lti::control::rank_combinations(&ss, &states_ref, inputs)?;
+    let ranking = ReachRanking {
+        states,
+        input_units: unit,
+        combinations: combos.iter().map(Into::into).collect(),
+    };
+    Ok((ranking, combos))
+}
+
+fn sub_states(ss: &StateSpace, states: &[&str]) -> Vec<String> {
+    if states.is_empty() {
+        ss.states.clone()
+    } else {
+        states.iter().map(|s| s.to_string()).collect()
+    }
+}

@@ -162,14 +162,7 @@ pub fn emit(text: &str, out: &OutputArgs) -> Result<()> {
 /// Model loading and analysis errors, output errors.
 pub fn run(args: &Args) -> Result<()> {
     let mut model = haltere::published::load_model(&args.model, &args.published.load()?)?;
-    for u in &args.reverse_sign {
-        let unit = model.unit(u).to_string();
-        model.scale_input(u, -1.0, &unit)?;
-        model.provenance.insert(
-            format!("sign_reversed_{u}"),
-            "input negated for analysis".into(),
-        );
-    }
+    haltere::analysis::reverse_signs(&mut model, &args.reverse_sign)?;
     let a = analyze(model)?;
     let text = if args.out.json {
         haltere::to_json_pretty(&ModelAnalysis::from(&a))? + "\n"

@@ -5,16 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
-use haltere::digitize::camera::{Camera, Projection, read_dlt_csv, write_dlt_csv};
-use haltere::digitize::pipeline::{
-    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, read_angles_csv, score,
-    search_centre, write_angles_csv,
-};
-use haltere::digitize::silhouette::{
-    Grey, Mask, SilhouetteParams, apply_roi, extract, list_frames, median_background, read_grey,
-    write_png,
-};
+use haltere::digitize::camera::{Projection, write_dlt_csv};
+use haltere::digitize::pipeline::{AngleRecord, read_angles_csv, score, write_angles_csv};
+use haltere::digitize::silhouette::write_png;
 use haltere::digitize::synth::{Imaging, Occlusion, orthogonal_rig, render_frame};
+use haltere::pipeline::digitize::{DigitizeRequest, digitize_views};
 
 /// Arguments of `haltere digitize`.
 #[derive(clap::Args)]
@@ -200,29 +195,6 @@ fn synth(a: &SynthArgs) -> Result<()> {
     Ok(())
 }
 
-struct View {
-    frames: Vec<PathBuf>,
-    background: Grey,
-}
-
-fn load_view(dir: &Path) -> Result<View> {
-    let frames = list_frames(dir)?;
-    if frames.is_empty() {
-        bail!("{} holds no PNG or TIFF frames", dir.display());
-    }
-    let bg_path = dir.join("background.png");
-    let background = if bg_path.exists() {
-        read_grey(&bg_path)?
-    } else {
-        let all: Vec<Grey> = frames
-            .iter()
-            .map(|p| read_grey(p))
-            .collect::<Result<_, _>>()?;
-        median_background(&all)?
-    };
-    Ok(View { frames, background })
-}
-
 fn digitize(a: &RunArgs) -> Result<()> {
     let (Some(views), Some(cal), Some(out)) = (&a.views, &a.calibration, &a.output) else {
         bail!(
@@ -235,80 +207,30 @@ fn digitize(a: &RunArgs) -> Result<()> {
             out.display()
         );
     }
-    let model = haltere::bridge::model_insect(&haltere::flight::Vehicle::load(&a.vehicle)?)?;
-    let dlt = read_dlt_csv(
-        &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
-    )
-    .with_context(|| format!("calibration {}", cal.display()))?;
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(views)
-        .with_context(|| format!("reading {}", views.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_dir())
-        .collect();
-    dirs.sort();
-    if dirs.len() != dlt.len() {
-        bail!(
-            "{} has {} camera folders but the calibration has {} cameras",
-            views.display(),
-            dirs.len(),
-            dlt.len()
-        );
-    }
-    let vs: Vec<View> = dirs.iter().map(|d| load_view(d)).collect::<Result<_>>()?;
-    let n = vs.iter().map(|v| v.frames.len()).min().unwrap_or(0);
-    if vs.iter().any(|v| v.frames.len() != n) {
-        eprintln!("warning: views differ in frame count; using the first {n} frames");
-    }
-    let cams: Vec<Camera> = dlt
-        .iter()
-        .zip(&vs)
-        .enumerate()
-        .map(|(i, (l, v))| {
-            Camera::dlt(*l, v.background.width, v.background.height)
-                .with_context(|| format!("camera {i}"))
-        })
-        .collect::<Result<_>>()?;
-    let sp = SilhouetteParams::default();
-    let roi: Option<[u32; 4]> = a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]);
-    let masks = |i: usize| -> Result<Vec<Mask>, haltere::digitize::DigitizeError> {
-        vs.iter()
-            .map(|v| {
-                let g = read_grey(&v.frames[i])?;
-                let m = extract(&g, &v.background, &sp)?;
-                Ok(match roi {
-                    Some(r) => apply_roi(&m, r),
-                    None => m,
-                })
-            })
-            .collect()
+    let request = DigitizeRequest {
+        views: views.clone(),
+        calibration: cal.clone(),
+        vehicle: a.vehicle.clone(),
+        voxel_m: a.voxel_m,
+        frame_rate_hz: a.frame_rate_hz,
+        roi: a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]),
     };
-    let voxel_m = match a.voxel_m {
-        Some(v) => v,
-        None => {
-            let m0 = masks(0)?;
-            let c = search_centre(&cams, &m0).context("no silhouette in frame 0")?;
-            DEFAULT_VOXEL_PIXELS
-                * cams
-                    .iter()
-                    .map(|cam| cam.pixel_footprint_m(&c))
-                    .fold(f64::INFINITY, f64::min)
-        }
-    };
-    let p = DigitizeParams::for_model(&model, voxel_m);
-    let bar = indicatif::ProgressBar::new(n as u64);
-    let window = (a.frame_rate_hz / 200.0).round() as usize;
-    let (records, failed) =
-        digitize_sequence(&cams, n, a.frame_rate_hz, &p, window, masks, &|| bar.inc(1));
+    let bar = indicatif::ProgressBar::no_length();
+    let d = digitize_views(&request, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    for e in &failed {
+    for w in &d.warnings {
+        eprintln!("warning: {w}");
+    }
+    for e in &d.failed {
         eprintln!("skipped {e}");
     }
-    crate::output::write_new_file(out, &write_angles_csv(&records), a.force)?;
+    crate::output::write_new_file(out, &write_angles_csv(&d.records), a.force)?;
     println!(
-        "digitized {} of {n} frames ({} skipped) at {:.1} um voxels into {}",
-        records.len(),
-        failed.len(),
-        voxel_m * 1e6,
+        "digitized {} of {} frames ({} skipped) at {:.1} um voxels into {}",
+        d.records.len(),
+        d.frames,
+        d.failed.len(),
+        d.voxel_m * 1e6,
         out.display()
     );
     Ok(())

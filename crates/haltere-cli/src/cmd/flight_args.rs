@@ -6,6 +6,7 @@ use haltere::flight::aero::AeroOptions;
 use haltere::flight::average::{AverageSettings, DEFAULT_BLADE_ELEMENTS, DEFAULT_TIME_STEPS};
 use haltere::flight::trim::{Trim, TrimRequest};
 use haltere::flight::vehicle::{HeaveInput, PitchInput};
+use haltere::pipeline::condition::Condition;
 
 /// The vehicle, flight condition and model discretisation.
 #[derive(clap::Args, Debug, Clone)]
@@ -63,16 +64,32 @@ impl FlightArgs {
         Vehicle::load(&self.vehicle).context("loading the vehicle")
     }
 
+    /// The flight condition and discretisation, as the library takes them.
+    pub fn condition(&self) -> Condition {
+        Condition {
+            speed_m_s: self.speed,
+            average: AverageSettings {
+                blade_elements: self.blade_elements,
+                time_steps: self.time_steps,
+                aero: AeroOptions {
+                    perturbation_velocities: !self.no_perturbation_velocities,
+                    spanwise_flow: self.spanwise_flow,
+                },
+            },
+            heave: self.trim_heave.map(|h| match h {
+                HeaveArg::F => HeaveInput::Frequency,
+                HeaveArg::Phi => HeaveInput::Amplitude,
+            }),
+            pitch: self.trim_pitch.map(|p| match p {
+                PitchArg::PhiOff => PitchInput::StrokeOffset,
+                PitchArg::Beta => PitchInput::StrokePlane,
+            }),
+        }
+    }
+
     /// The averaging settings.
     pub fn settings(&self) -> AverageSettings {
-        AverageSettings {
-            blade_elements: self.blade_elements,
-            time_steps: self.time_steps,
-            aero: AeroOptions {
-                perturbation_velocities: !self.no_perturbation_velocities,
-                spanwise_flow: self.spanwise_flow,
-            },
-        }
+        self.condition().average
     }
 
     /// Trims the vehicle at the requested speed with the file's trim choices.
@@ -82,19 +99,6 @@ impl FlightArgs {
 
     /// The trim at the requested speed, with the file's trim choices or the overrides.
     pub fn trim_request(&self, vehicle: &Vehicle) -> TrimRequest {
-        let mut req = TrimRequest::for_vehicle(vehicle, self.speed);
-        if let Some(h) = self.trim_heave {
-            req.heave = match h {
-                HeaveArg::F => HeaveInput::Frequency,
-                HeaveArg::Phi => HeaveInput::Amplitude,
-            };
-        }
-        if let Some(p) = self.trim_pitch {
-            req.pitch = match p {
-                PitchArg::PhiOff => PitchInput::StrokeOffset,
-                PitchArg::Beta => PitchInput::StrokePlane,
-            };
-        }
-        req
+        self.condition().trim_request(vehicle)
     }
 }

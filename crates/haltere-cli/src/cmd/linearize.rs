@@ -22,6 +22,16 @@ pub enum SetArg {
     Full,
 }
 
+impl From<SetArg> for StateSet {
+    fn from(s: SetArg) -> Self {
+        match s {
+            SetArg::Longitudinal => StateSet::Longitudinal,
+            SetArg::Lateral => StateSet::Lateral,
+            SetArg::Full => StateSet::Full,
+        }
+    }
+}
+
 /// Arguments of `haltere linearize`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -69,11 +79,7 @@ pub fn run(args: &Args) -> Result<()> {
     let vehicle = args.flight.vehicle()?;
     let avg = Averager::new(&vehicle, args.flight.settings())?;
     let trim = args.flight.trim(&avg)?;
-    let set = match args.set {
-        SetArg::Longitudinal => StateSet::Longitudinal,
-        SetArg::Lateral => StateSet::Lateral,
-        SetArg::Full => StateSet::Full,
-    };
+    let set = args.set.into();
     let (model, jac) = linearize(&avg, &trim, set)?;
     let text = model.to_json_string();
     if let Some(path) = &args.output {

@@ -11,6 +11,7 @@ pub mod reach;
 pub mod reproduce;
 pub mod simulate;
 pub mod study;
+pub mod sweep;
 pub mod trim;
 
 /// A clap value parser for a finite number greater than zero (rates, lengths, durations).

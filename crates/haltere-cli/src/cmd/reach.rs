@@ -2,9 +2,9 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{Result, bail};
-use haltere::analysis::{AngleUnit, Reach, ReachRanking, convert_inputs};
-use haltere::lti::control::{Combination, combination, percent_gain, rank_combinations};
+use anyhow::Result;
+use haltere::analysis::{AngleUnit, reach, reach_ranking};
+use haltere::lti::control::{Combination, percent_gain};
 
 use super::analyze::{OutputArgs, emit};
 
@@ -64,32 +64,21 @@ fn measures(c: &Combination) -> Option<(f64, f64)> {
 /// # Errors
 /// Model loading, names, units, and a non-Hurwitz A for a single combination.
 pub fn run(args: &Args) -> Result<()> {
-    let mut ss = haltere::published::load_model(&args.model, &args.published.load()?)?;
+    let ss = haltere::published::load_model(&args.model, &args.published.load()?)?;
     let inputs: Vec<&str> = args.inputs.iter().map(String::as_str).collect();
-    let states: Vec<&str> = if args.states.is_empty() {
-        ss.states.iter().map(String::as_str).collect()
-    } else {
-        args.states.iter().map(String::as_str).collect()
-    };
-    let states: Vec<String> = states.iter().map(|s| s.to_string()).collect();
-    let states: Vec<&str> = states.iter().map(String::as_str).collect();
-    convert_inputs(&mut ss, &inputs, args.units.into())?;
-    let units = AngleUnit::from(args.units).name();
+    let states: Vec<&str> = args.states.iter().map(String::as_str).collect();
+    let unit = AngleUnit::from(args.units);
+    let units = unit.name();
     let mut text = String::new();
     if args.all_combinations {
-        let combos = rank_combinations(&ss, &states, &inputs)?;
+        let (ranking, combos) = reach_ranking(ss, &inputs, &states, unit)?;
         if args.out.json {
-            let ranking = ReachRanking {
-                states: states.iter().map(|s| s.to_string()).collect(),
-                input_units: args.units.into(),
-                combinations: combos.iter().map(Into::into).collect(),
-            };
             text = haltere::to_json_pretty(&ranking)? + "\n";
         } else {
             let _ = writeln!(
                 text,
                 "states ({}), inputs in {units}; ranked by det(Xc^1/2); gains in % over the next below",
-                states.join(", ")
+                ranking.states.join(", ")
             );
             let _ = writeln!(
                 text,
@@ -122,36 +111,27 @@ pub fn run(args: &Args) -> Result<()> {
             }
         }
     } else {
-        let c = combination(&ss, &states, &inputs)?;
-        let Some(r) = &c.reachability else {
-            bail!(
-                "{}",
-                c.reachability_error
-                    .unwrap_or_else(|| "no gramian".to_string())
-            );
-        };
+        let r = reach(ss, &inputs, &states, unit)?;
         if args.out.json {
-            let reach = Reach {
-                combination: (&c).into(),
-                states: states.iter().map(|s| s.to_string()).collect(),
-                input_units: args.units.into(),
-                sqrt_gramian: r.sqrt_gramian.clone(),
-                ellipsoid_axes: r.axes.clone(),
-            };
-            text = haltere::to_json_pretty(&reach)? + "\n";
+            text = haltere::to_json_pretty(&r)? + "\n";
         } else {
+            let c = &r.combination;
             let _ = writeln!(
                 text,
                 "states ({}), inputs ({}) in {units}\n  rank {}/{}{}\n  det(Xc^1/2)  {:.6}\n  ||Xc^1/2||_F {:.6}\n  reachable ellipsoid semi-axes (unit input energy):",
-                states.join(", "),
+                r.states.join(", "),
                 inputs.join(", "),
-                c.rank.rank,
-                c.rank.n,
-                if c.rank.full() { " (controllable)" } else { "" },
-                r.det_sqrt_gramian,
-                r.frobenius_sqrt_gramian
+                c.rank,
+                c.n,
+                if c.controllable {
+                    " (controllable)"
+                } else {
+                    ""
+                },
+                c.det_sqrt_gramian.unwrap_or(f64::NAN),
+                c.frobenius_sqrt_gramian.unwrap_or(f64::NAN)
             );
-            for a in &r.axes {
+            for a in &r.ellipsoid_axes {
                 let dir: Vec<String> = a.direction.iter().map(|x| format!("{x:+.4}")).collect();
                 let _ = writeln!(text, "    {:12.6}  along ({})", a.length, dir.join(", "));
             }

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use haltere::report::html::fmt_num;
 use haltere::report::{Results, Status};
-use haltere::studies::{EMBEDDED, StudyFile, run_all, write_report};
+use haltere::studies::{StudyFile, run_all, write_report};
 
 use crate::output::{out, outln};
 
@@ -90,15 +90,7 @@ pub fn run(args: &Args) -> Result<()> {
         );
     }
     let start = Instant::now();
-    let names: Vec<String> = if args.only.is_empty() {
-        EMBEDDED.iter().map(|(n, _)| (*n).to_string()).collect()
-    } else {
-        args.only.clone()
-    };
-    let studies: Vec<StudyFile> = names
-        .iter()
-        .map(|n| StudyFile::load(n))
-        .collect::<Result<_>>()?;
+    let studies = StudyFile::load_all(&args.only)?;
     let published = args.published.load()?;
     eprintln!(
         "running {} studies against the published numbers ({})",

@@ -1,16 +1,14 @@
 //! `haltere simulate`: a time history of the within-stroke model, with the haltere loop, the
 //! hold loop and the excitations of an input file.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use haltere::flight::haltere::HaltereAxes;
-use haltere::flight::input::InputFile;
 use haltere::flight::sim::DEFAULT_STEPS_PER_WINGBEAT;
-use haltere::pipeline::simulate::{SimulateRequest, simulate};
+use haltere::pipeline::simulate::{SimulateRequest, haltere_axes, simulate};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::flight_args::FlightArgs;
@@ -62,19 +60,6 @@ pub struct Args {
     force: bool,
 }
 
-fn axes(names: &[String]) -> Result<HaltereAxes> {
-    let mut a = HaltereAxes::NONE;
-    for n in names {
-        match n.trim() {
-            "pitch" => a.pitch = true,
-            "roll" => a.roll = true,
-            "yaw" => a.yaw = true,
-            other => anyhow::bail!("--haltere-axes: unknown axis {other:?} (pitch, roll, yaw)"),
-        }
-    }
-    Ok(a)
-}
-
 /// Runs `haltere simulate`.
 pub fn run(args: &Args) -> Result<()> {
     // Refuse before simulating, not after, when an output exists and --force is not given.
@@ -92,34 +77,22 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     let vehicle = args.flight.vehicle()?;
-    let input = match &args.input {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            let file = InputFile::from_toml_str(&text, &p.display().to_string())?;
-            Some((file, p.clone(), text))
-        }
-        None => None,
-    };
-    let request = SimulateRequest {
+    let mut request = SimulateRequest {
         average: args.flight.settings(),
         trim: Some(args.flight.trim_request(&vehicle)),
-        input_dir: args
-            .input
-            .as_ref()
-            .and_then(|p| p.parent())
-            .unwrap_or(Path::new("."))
-            .to_path_buf(),
-        input: input.as_ref().map(|(f, _, _)| f.clone()),
-        input_source: input.map(|(_, p, t)| (p, t)),
         haltere: (args.haltere == Switch::On)
-            .then(|| axes(&args.haltere_axes))
-            .transpose()?,
+            .then(|| haltere_axes(&args.haltere_axes))
+            .transpose()
+            .context("--haltere-axes")?,
         hold: args.hold == Switch::On,
         duration_s: args.duration,
         steps_per_wingbeat: args.steps_per_wingbeat,
         record_every: args.record_every,
+        ..Default::default()
     };
+    if let Some(p) = &args.input {
+        request.read_input_file(p)?;
+    }
 
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -140,9 +140,12 @@ impl Vehicle {
             }
             table.insert(last.to_string(), value.clone());
         }
-        let spec: VehicleFile = toml::Value::Table(doc)
-            .try_into()
-            .map_err(|e: toml::de::Error| parse_err(e.to_string().trim_end().replace('\n', " | ")))?;
+        let spec: VehicleFile =
+            toml::Value::Table(doc)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    parse_err(e.to_string().trim_end().replace('\n', " | "))
+                })?;
         Self::from_spec(spec, &self.source)
     }
 
@@ -434,11 +437,13 @@ mod tests {
                 ("body.inertia_yy_kg_m2", Float(v.spec.body.inertia_yy_kg_m2)),
                 (
                     "kinematics.pitch.amplitude_deg",
-                    toml::Table::try_from(&v.spec).unwrap()["kinematics"]["pitch"]
-                        ["amplitude_deg"]
+                    toml::Table::try_from(&v.spec).unwrap()["kinematics"]["pitch"]["amplitude_deg"]
                         .clone(),
                 ),
-                ("haltere.filter_order", Integer(v.spec.haltere.filter_order as i64)),
+                (
+                    "haltere.filter_order",
+                    Integer(v.spec.haltere.filter_order as i64),
+                ),
             ])
             .unwrap();
         assert_eq!(
@@ -459,7 +464,10 @@ mod tests {
             .unwrap_err()
             .to_string()
         );
-        assert!(e.starts_with("drosophila-male: kinematics.stroke_amplitude_deg = 95 "), "{e}");
+        assert!(
+            e.starts_with("drosophila-male: kinematics.stroke_amplitude_deg = 95 "),
+            "{e}"
+        );
         for (key, says) in [
             ("body.mass", "unknown field `mass`"),
             ("bodyy.mass_kg", "no table [bodyy]"),
@@ -467,7 +475,10 @@ mod tests {
             ("body.", "not a dotted key path"),
         ] {
             let e = v.with_params(&[(key, Float(1.0))]).unwrap_err().to_string();
-            assert!(e.starts_with("drosophila-male: ") && e.contains(says), "{key}: {e}");
+            assert!(
+                e.starts_with("drosophila-male: ") && e.contains(says),
+                "{key}: {e}"
+            );
         }
     }
 

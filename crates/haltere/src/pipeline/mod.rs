@@ -30,7 +30,10 @@
 //! in release, so one 18 s run of the 250 Hz Drosophila costs about 3.6 core-seconds and
 //! every identification study stays within the reproduction's ~60 s on two cores.
 
+pub mod condition;
+pub mod digitize;
 pub mod identify;
 pub mod record;
 pub mod simulate;
+pub mod sweep;
 pub mod sweeps;

@@ -2,10 +2,10 @@
 //! loops, the excitations of an input file, and a description of the run that is enough to
 //! rerun it (Faruque 2011, sec 3.3 and Fig 3.7).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use haltere_flight::Vehicle;
 use haltere_flight::average::{AverageSettings, Averager};
 use haltere_flight::haltere::{HaltereAxes, HaltereFeedback};
@@ -59,6 +59,40 @@ impl Default for SimulateRequest {
             record_every: 1,
         }
     }
+}
+
+impl SimulateRequest {
+    /// Reads the excitations from an input file (TOML): the parsed file, its path and text
+    /// for the run description, and its folder for the CSV signals it names.
+    ///
+    /// # Errors
+    /// An unreadable or invalid input file, naming it.
+    pub fn read_input_file(&mut self, path: &Path) -> Result<()> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let file = InputFile::from_toml_str(&text, &path.display().to_string())?;
+        self.input = Some(file);
+        self.input_source = Some((path.to_path_buf(), text));
+        self.input_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Ok(())
+    }
+}
+
+/// The haltere axes of these names (`pitch`, `roll`, `yaw`).
+///
+/// # Errors
+/// Any other name.
+pub fn haltere_axes<S: AsRef<str>>(names: &[S]) -> Result<HaltereAxes> {
+    let mut a = HaltereAxes::NONE;
+    for n in names {
+        match n.as_ref().trim() {
+            "pitch" => a.pitch = true,
+            "roll" => a.roll = true,
+            "yaw" => a.yaw = true,
+            other => anyhow::bail!("haltere axes: unknown axis {other:?} (pitch, roll, yaw)"),
+        }
+    }
+    Ok(a)
 }
 
 /// The description of a run, written beside its record (`run.json`).

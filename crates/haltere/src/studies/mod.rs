@@ -153,6 +153,19 @@ impl StudyFile {
         )
     }
 
+    /// The studies of these names or files, in order; every embedded study when `only` is
+    /// empty.
+    ///
+    /// # Errors
+    /// As [`StudyFile::load`], for the first that fails.
+    pub fn load_all<S: AsRef<str>>(only: &[S]) -> Result<Vec<Self>> {
+        if only.is_empty() {
+            EMBEDDED.iter().map(|(n, _)| Self::load(n)).collect()
+        } else {
+            only.iter().map(|n| Self::load(n.as_ref())).collect()
+        }
+    }
+
     /// Runs the study against the published numbers; an error, or a panic inside the
     /// study, becomes a failed result of this study alone.
     pub fn run(&self, published: &toml::Table) -> StudyResult {

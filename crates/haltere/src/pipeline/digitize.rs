@@ -1,0 +1,168 @@
+//! Digitizing a recorded sequence (`haltere digitize`, Python `haltere.digitize`): one
+//! folder of frames per camera and a DLT calibration in, the wing and body angles of every
+//! frame out. A recording is the unit of work: the body axis is smoothed over about a
+//! wingbeat of neighbouring frames, so many recordings are digitized as one task each.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use haltere_digitize::DigitizeError;
+use haltere_digitize::camera::{Camera, read_dlt_csv};
+use haltere_digitize::pipeline::{
+    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, search_centre,
+};
+use haltere_digitize::silhouette::{
+    Grey, Mask, SilhouetteParams, apply_roi, extract, list_frames, median_background, read_grey,
+};
+use haltere_flight::Vehicle;
+
+/// What to digitize.
+#[derive(Debug, Clone)]
+pub struct DigitizeRequest {
+    /// Folder with one sub-folder per camera (sorted by name), each holding the frames as
+    /// PNG or TIFF (8 or 16 bit) and optionally `background.png`.
+    pub views: PathBuf,
+    /// DLT coefficients, DLTdv/easyWand layout: 11 rows, one column per camera.
+    pub calibration: PathBuf,
+    /// Morphology prior: the flight vehicle whose wing planform and size the body template
+    /// and wing plate take (embedded name or path).
+    pub vehicle: String,
+    /// Voxel edge, m; `None` takes two pixel footprints at the insect, the smallest over the
+    /// cameras.
+    pub voxel_m: Option<f64>,
+    /// Camera frame rate, Hz.
+    pub frame_rate_hz: f64,
+    /// Region of interest applied to every view: column, row, width, height (pixels).
+    pub roi: Option<[u32; 4]>,
+}
+
+/// A digitized sequence.
+#[derive(Debug)]
+pub struct Digitized {
+    /// The angles of the frames that worked, in frame order.
+    pub records: Vec<AngleRecord>,
+    /// Why the other frames have none (never filled in).
+    pub failed: Vec<DigitizeError>,
+    /// Frames digitized (the shortest view's count).
+    pub frames: usize,
+    /// The voxel edge used, m.
+    pub voxel_m: f64,
+    /// Warnings about the input (views of different lengths).
+    pub warnings: Vec<String>,
+}
+
+struct View {
+    frames: Vec<PathBuf>,
+    background: Grey,
+}
+
+fn load_view(dir: &Path) -> Result<View> {
+    let frames = list_frames(dir)?;
+    if frames.is_empty() {
+        bail!("{} holds no PNG or TIFF frames", dir.display());
+    }
+    let bg_path = dir.join("background.png");
+    let background = if bg_path.exists() {
+        read_grey(&bg_path)?
+    } else {
+        let all: Vec<Grey> = frames
+            .iter()
+            .map(|p| read_grey(p))
+            .collect::<Result<_, _>>()?;
+        median_background(&all)?
+    };
+    Ok(View { frames, background })
+}
+
+/// Digitizes every frame of a recording; `progress` is called once per frame done.
+///
+/// # Errors
+/// Unreadable folders, frames or calibration, a camera count that differs from the
+/// calibration's, a frame rate or voxel size that is not positive, no silhouette in the
+/// first frame when the voxel size is to be chosen from it.
+pub fn digitize_views(req: &DigitizeRequest, progress: &(dyn Fn() + Sync)) -> Result<Digitized> {
+    for (name, v) in [
+        ("frame_rate_hz", Some(req.frame_rate_hz)),
+        ("voxel_m", req.voxel_m),
+    ] {
+        if let Some(v) = v
+            && !(v.is_finite() && v > 0.0)
+        {
+            bail!("{name} = {v} is outside the allowed range (0, inf)");
+        }
+    }
+    let model = crate::bridge::model_insect(&Vehicle::load(&req.vehicle)?)?;
+    let (views, cal) = (&req.views, &req.calibration);
+    let dlt = read_dlt_csv(
+        &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
+    )
+    .with_context(|| format!("calibration {}", cal.display()))?;
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(views)
+        .with_context(|| format!("reading {}", views.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    if dirs.len() != dlt.len() {
+        bail!(
+            "{} has {} camera folders but the calibration has {} cameras",
+            views.display(),
+            dirs.len(),
+            dlt.len()
+        );
+    }
+    let vs: Vec<View> = dirs.iter().map(|d| load_view(d)).collect::<Result<_>>()?;
+    let n = vs.iter().map(|v| v.frames.len()).min().unwrap_or(0);
+    let mut warnings = Vec::new();
+    if vs.iter().any(|v| v.frames.len() != n) {
+        warnings.push(format!(
+            "views differ in frame count; using the first {n} frames"
+        ));
+    }
+    let cams: Vec<Camera> = dlt
+        .iter()
+        .zip(&vs)
+        .enumerate()
+        .map(|(i, (l, v))| {
+            Camera::dlt(*l, v.background.width, v.background.height)
+                .with_context(|| format!("camera {i}"))
+        })
+        .collect::<Result<_>>()?;
+    let sp = SilhouetteParams::default();
+    let roi = req.roi;
+    let masks = |i: usize| -> Result<Vec<Mask>, DigitizeError> {
+        vs.iter()
+            .map(|v| {
+                let g = read_grey(&v.frames[i])?;
+                let m = extract(&g, &v.background, &sp)?;
+                Ok(match roi {
+                    Some(r) => apply_roi(&m, r),
+                    None => m,
+                })
+            })
+            .collect()
+    };
+    let voxel_m = match req.voxel_m {
+        Some(v) => v,
+        None => {
+            let m0 = masks(0)?;
+            let c = search_centre(&cams, &m0).context("no silhouette in frame 0")?;
+            DEFAULT_VOXEL_PIXELS
+                * cams
+                    .iter()
+                    .map(|cam| cam.pixel_footprint_m(&c))
+                    .fold(f64::INFINITY, f64::min)
+        }
+    };
+    let p = DigitizeParams::for_model(&model, voxel_m);
+    let window = (req.frame_rate_hz / 200.0).round() as usize;
+    let (records, failed) =
+        digitize_sequence(&cams, n, req.frame_rate_hz, &p, window, masks, progress);
+    Ok(Digitized {
+        records,
+        failed,
+        frames: n,
+        voxel_m,
+        warnings,
+    })
+}

@@ -1,0 +1,512 @@
+"""haltere: control-oriented flight dynamics models of flapping-wing insects and micro air
+vehicles, from Python.
+
+Every function calls the same Rust library as the ``haltere`` command, so a model computed
+here is the model the command writes, value for value. Units are SI (m, s, kg, rad, Hz)
+unless a name says otherwise (``_deg``).
+
+>>> import haltere
+>>> fly = haltere.Vehicle.load("drosophila-male")
+>>> model = fly.linearize("longitudinal")
+>>> model.states
+['u', 'w', 'q', 'theta']
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence, Union
+
+from . import _native
+from ._native import Model, TrimError, Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover - imported for annotations only
+    import pandas
+
+__all__ = [
+    "Model",
+    "TrimError",
+    "Vehicle",
+    "analyze",
+    "digitize",
+    "digitize_many",
+    "identify",
+    "reach",
+    "reproduce",
+    "simulate",
+    "sweep",
+]
+
+__version__: str = _native.__version__
+
+PathLike = Union[str, "os.PathLike[str]"]
+Samples = Union[Sequence[Mapping[str, Any]], "pandas.DataFrame"]
+
+
+def simulate(
+    vehicle: Vehicle,
+    duration_s: float,
+    input: PathLike | None = None,
+    haltere: bool | Sequence[str] = True,
+    *,
+    hold: bool = True,
+    steps_per_wingbeat: int = 32,
+    record_every: int = 1,
+    **condition: Any,
+) -> "pandas.DataFrame":
+    """Fly the within-stroke model about trim, as ``haltere simulate`` does.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle to fly.
+    duration_s : float
+        Simulated time, s (> 0).
+    input : path, optional
+        An input file (TOML) of excitations; without it the trim inputs are held.
+    haltere : bool or sequence of str
+        The haltere rate feedback: ``True`` on all axes, ``False`` open, or the axes to
+        close (``"pitch"``, ``"roll"``, ``"yaw"``).
+    hold : bool
+        Close the low-gain hold loop that keeps the vehicle near trim.
+    steps_per_wingbeat : int
+        RK4 steps per wingstroke.
+    record_every : int
+        Record every n-th step.
+    **condition
+        ``speed_m_s`` (m/s), ``perturbation_velocities``, ``spanwise_flow``,
+        ``blade_elements``, ``time_steps``, ``trim_heave`` (``"f"``/``"Phi"``),
+        ``trim_pitch`` (``"phi_off"``/``"beta"``), as for :meth:`Vehicle.trim`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per recorded step with the columns of the command's CSV (``t_s``, the
+        twelve body states ``u_mps`` ... ``z_d_m``, and per input channel the sweep, the
+        command and the wings' input). ``.attrs["units"]`` maps each column to its unit,
+        ``.attrs["description"]`` is the run description (the command's ``.json``), and
+        ``.attrs["divergence"]`` says where a run that left the model's region stopped
+        (``None`` otherwise).
+    """
+    import pandas as pd
+
+    if haltere is True:
+        axes = ["pitch", "roll", "yaw"]
+    elif haltere is False:
+        axes = []
+    else:
+        axes = list(haltere)
+    headers, units, rows, description, divergence = _native.simulate(
+        vehicle,
+        float(duration_s),
+        None if input is None else os.fspath(input),
+        axes,
+        hold,
+        steps_per_wingbeat,
+        record_every,
+        **condition,
+    )
+    df = pd.DataFrame(rows, columns=headers, dtype="float64")
+    df.attrs["units"] = dict(zip(headers, units))
+    df.attrs["description"] = description
+    df.attrs["divergence"] = divergence
+    return df
+
+
+def _write_record(df: "pandas.DataFrame", path: str) -> None:
+    # 17 significant digits: every float64 reads back to the same value.
+    df.to_csv(path, index=False, float_format="%.17g")
+
+
+def identify(
+    record: "pandas.DataFrame | PathLike",
+    structure: PathLike,
+    *,
+    reduce: bool = False,
+    verify: "pandas.DataFrame | PathLike | None" = None,
+) -> dict[str, Any]:
+    """Identify a structured linear model from a recorded run, as ``haltere identify``.
+
+    Parameters
+    ----------
+    record : pandas.DataFrame or path
+        The record: a time column and the input and output columns the structure file
+        names (a DataFrame is written to a temporary CSV with full precision), or a CSV.
+    structure : path
+        The structure file (TOML): columns, band (Hz), windows, free and fixed parameters
+        and starting values.
+    reduce : bool
+        Drop parameters past the guideline (Cramer-Rao bound > 20 %, insensitivity > 10 %)
+        and refit.
+    verify : pandas.DataFrame or path, optional
+        A second record with the same columns to verify the model against in the time
+        domain.
+
+    Returns
+    -------
+    dict
+        ``summary``: the command's ``--json`` output (parameters with Cramer-Rao bounds
+        and insensitivities in %, costs, verification); ``model``: the identified
+        :class:`Model`; ``skipped``: responses that were not fitted, and why.
+    """
+    with tempfile.TemporaryDirectory(prefix="haltere-identify-") as tmp:
+        paths = []
+        for name, item in (("record.csv", record), ("verify.csv", verify)):
+            if item is None or isinstance(item, (str, os.PathLike)):
+                paths.append(None if item is None else os.fspath(item))
+            else:
+                p = os.path.join(tmp, name)
+                _write_record(item, p)
+                paths.append(p)
+        summary, model, skipped = _native.identify(
+            paths[0], os.fspath(structure), reduce, paths[1]
+        )
+    return {"summary": summary, "model": model, "skipped": skipped}
+
+
+def analyze(model: Model, reverse_sign: Sequence[str] = ()) -> dict[str, Any]:
+    """Modes, handling qualities and controllability of a linear model, as
+    ``haltere analyze --json``.
+
+    Parameters
+    ----------
+    model : Model
+        The model (rad and s units as the model file gives them).
+    reverse_sign : sequence of str
+        Inputs to negate first, so that a loop through a negative control derivative is a
+        negative-feedback loop.
+
+    Returns
+    -------
+    dict
+        ``modes`` (eigenvalues in 1/s, natural frequency rad/s, damping, time constants s,
+        shapes), ``responses`` per input/output pair (gain margin dB, phase margin deg,
+        crossovers rad/s, bandwidths Hz, phase delay s) and ``controllability``.
+        Infinite quantities (no crossing) are the string ``"inf"``.
+    """
+    return _native.analyze(model, list(reverse_sign))
+
+
+def reach(
+    model: Model,
+    inputs: Sequence[str],
+    states: Sequence[str] | None = None,
+    *,
+    units: str = "rad",
+    all_combinations: bool = False,
+) -> dict[str, Any]:
+    """Controllability gramian measures of a choice of inputs, as ``haltere reach --json``.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    inputs : sequence of str
+        The inputs used.
+    states : sequence of str, optional
+        The states of the sub-system (default: all).
+    units : ``"rad"`` or ``"deg"``
+        The unit the angle inputs are measured in (the measures depend on it).
+    all_combinations : bool
+        Rank every non-empty combination of the inputs by det(X_c^(1/2)).
+
+    Returns
+    -------
+    dict
+        Rank, det(X_c^(1/2)) and ||X_c^(1/2)||_F, X_c^(1/2), and the reachable ellipsoid's
+        semi-axes for unit input energy (in the states' units); or the ranking.
+    """
+    return _native.reach(
+        model, list(inputs), None if states is None else list(states), units, all_combinations
+    )
+
+
+def digitize(
+    views: PathLike,
+    calibration: PathLike,
+    *,
+    vehicle: str = "drosophila-male",
+    voxel_m: float | None = None,
+    frame_rate_hz: float = 7002.0,
+    roi: Sequence[int] | None = None,
+) -> "pandas.DataFrame":
+    """Wing and body angles of every frame of one recording, as ``haltere digitize``.
+
+    Parameters
+    ----------
+    views : path
+        A folder with one sub-folder per camera (sorted by name), each holding the frames
+        (PNG or TIFF, 8 or 16 bit) and optionally ``background.png``.
+    calibration : path
+        DLT coefficients (CSV, DLTdv/easyWand layout: 11 rows, one column per camera).
+    vehicle : str
+        Morphology prior: the flight vehicle (embedded name or path) whose wing planform
+        and size the body template and wing plate take.
+    voxel_m : float, optional
+        Voxel edge, m (default: two pixel footprints at the insect).
+    frame_rate_hz : float
+        Camera frame rate, Hz.
+    roi : (col, row, width, height), optional
+        Region of interest applied to every view, pixels.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of the command's angles CSV (frame, ``t_s`` and the angles in deg), one
+        row per digitized frame. ``.attrs["skipped"]`` lists the frames that failed and
+        why, ``.attrs["voxel_m"]`` the voxel edge used (m), ``.attrs["warnings"]`` any
+        warnings about the input.
+    """
+    import io
+
+    import pandas as pd
+
+    text, skipped, voxel, warnings = _native.digitize(
+        os.fspath(views),
+        os.fspath(calibration),
+        vehicle,
+        voxel_m,
+        float(frame_rate_hz),
+        None if roi is None else [int(x) for x in roi],
+    )
+    df = pd.read_csv(io.StringIO(text))
+    df.attrs["skipped"] = skipped
+    df.attrs["voxel_m"] = voxel
+    df.attrs["warnings"] = warnings
+    return df
+
+
+def digitize_many(
+    recordings: Sequence[Mapping[str, Any]], client: Any = None
+) -> list["pandas.DataFrame"]:
+    """Digitize many recordings, one task per recording.
+
+    Parameters
+    ----------
+    recordings : sequence of dict
+        The keyword arguments of :func:`digitize` for each recording (``views``,
+        ``calibration`` and any options). The paths must be readable where the work runs.
+    client : dask.distributed.Client, optional
+        Run the recordings on the cluster's workers; without it they run one after the
+        other here (each recording uses every core of this machine).
+
+    Returns
+    -------
+    list of pandas.DataFrame
+        One angles table per recording, in the order given.
+    """
+    recordings = [dict(r) for r in recordings]
+    if client is None:
+        return [digitize(**r) for r in recordings]
+    futures = [client.submit(_digitize_task, r, pure=False) for r in recordings]
+    return client.gather(futures)
+
+
+def _digitize_task(recording: Mapping[str, Any]) -> "pandas.DataFrame":
+    return digitize(**recording)
+
+
+def reproduce(
+    out_dir: PathLike,
+    only: Sequence[str] | None = None,
+    *,
+    published: PathLike | None = None,
+    force: bool = False,
+) -> dict[str, Any]:
+    """Run the dissertation's studies and write the report, as ``haltere reproduce``.
+
+    Parameters
+    ----------
+    out_dir : path
+        The report folder (index.html, figures, results.json); an existing one is refused
+        unless ``force``.
+    only : sequence of str, optional
+        Study names or files to run (default: every embedded study).
+    published : path, optional
+        A published-numbers TOML to compare against instead of the embedded copy.
+    force : bool
+        Write into an existing folder.
+
+    Returns
+    -------
+    dict
+        The results (the content of results.json): per study, every comparison of ours
+        with the published number and its status.
+    """
+    return _native.reproduce(
+        os.fspath(out_dir),
+        None if only is None else list(only),
+        None if published is None else os.fspath(published),
+        force,
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Sweeps
+
+
+def _sample_dicts(samples: Samples) -> tuple[list[str], list[dict[str, Any]]]:
+    """The parameter columns and one dict of overrides per sample; a missing value (None or
+    NaN) keeps the vehicle file's value."""
+    try:
+        import pandas as pd
+    except ImportError:  # pragma: no cover - pandas is a dependency
+        pd = None
+    if pd is not None and isinstance(samples, pd.DataFrame):
+        keys = [str(c) for c in samples.columns]
+        records = samples.to_dict(orient="records")
+    else:
+        records = [dict(s) for s in samples]
+        keys = []
+        for r in records:
+            for k in r:
+                if k not in keys:
+                    keys.append(k)
+    out = []
+    for r in records:
+        d = {}
+        for k, v in r.items():
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                continue
+            if hasattr(v, "item") and not isinstance(v, (str, bytes)):
+                v = v.item()  # NumPy scalar -> Python scalar
+            d[str(k)] = v
+        out.append(d)
+    return keys, out
+
+
+def _sweep_chunk(
+    vehicle: Vehicle,
+    samples: list[dict[str, Any]],
+    outputs: list[str],
+    set: str,
+    condition: dict[str, Any],
+) -> tuple[list[str], list[str], list[list[float]], list[str | None]]:
+    """Evaluate one chunk of samples (on a worker, or here)."""
+    return _native.sweep(vehicle, samples, outputs, set, **condition)
+
+
+def sweep(
+    vehicle: Vehicle,
+    samples: Samples,
+    outputs: Iterable[str] = ("trim", "poles"),
+    set: str = "longitudinal",
+    client: Any = None,
+    *,
+    chunk_size: int | None = None,
+    **condition: Any,
+) -> "pandas.DataFrame":
+    """Trim, linearize and find the poles of many variants of one vehicle.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The base vehicle.
+    samples : list of dict or pandas.DataFrame
+        One sample per item or row: keys of the vehicle file by dotted TOML path (e.g.
+        ``"body.inertia_yy_kg_m2"``, kg m^2) with their values in the file's units. A
+        missing value (None or NaN) keeps the file's value.
+    outputs : iterable of str
+        ``"trim"`` (the trimmed inputs ``trim_f`` Hz, ``trim_Phi``, ``trim_beta``,
+        ``trim_phi_off`` rad, ``trim_u_d`` and ``trim_theta`` rad) and/or ``"poles"`` (the
+        poles of the linearized model, 1/s, sorted by real then imaginary part, as
+        ``pole_<k>_re`` and ``pole_<k>_im`` from k = 0).
+    set : str
+        The state set linearized: ``"longitudinal"``, ``"lateral"`` or ``"full"``.
+    client : dask.distributed.Client, optional
+        Split the samples into chunks and evaluate them on the cluster's workers. The
+        result is the same as without, value for value and in the same order.
+    chunk_size : int, optional
+        Samples per task with a client (default: about four tasks per worker thread).
+    **condition
+        ``speed_m_s`` (m/s), ``perturbation_velocities``, ``spanwise_flow``,
+        ``blade_elements``, ``time_steps``, ``trim_heave``, ``trim_pitch``, as for
+        :meth:`Vehicle.trim`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sample, in sample order: the sample's parameters, the outputs, and
+        ``error`` (``None`` where the sample was evaluated; else why not, with NaN
+        outputs). A sample that cannot be evaluated never ends the sweep.
+        ``.attrs["units"]`` gives the outputs' units.
+    """
+    import pandas as pd
+
+    keys, dicts = _sample_dicts(samples)
+    outputs = list(outputs)
+    if client is None:
+        names, units, values, errors = _sweep_chunk(vehicle, dicts, outputs, set, condition)
+    else:
+        names, units, values, errors = _sweep_dask(
+            client, vehicle, dicts, outputs, set, condition, chunk_size
+        )
+    if isinstance(samples, pd.DataFrame):
+        params = samples.reset_index(drop=True).copy()
+    else:
+        params = pd.DataFrame([{k: s.get(k) for k in keys} for s in samples], columns=keys)
+    result = pd.DataFrame(values, columns=names, dtype="float64")
+    if len(dicts) == 0:
+        result = pd.DataFrame(columns=names, dtype="float64")
+    df = pd.concat([params, result], axis=1)
+    df["error"] = pd.Series(errors, dtype="object")
+    df.attrs["units"] = dict(zip(names, units))
+    return df
+
+
+def _sweep_dask(
+    client: Any,
+    vehicle: Vehicle,
+    dicts: list[dict[str, Any]],
+    outputs: list[str],
+    set: str,
+    condition: dict[str, Any],
+    chunk_size: int | None,
+) -> tuple[list[str], list[str], list[list[float]], list[str | None]]:
+    """Chunks of samples as tasks on the cluster; results concatenated in sample order."""
+    if chunk_size is None:
+        threads = sum(client.nthreads().values()) or 1
+        chunk_size = max(1, math.ceil(len(dicts) / (4 * threads)))
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size = {chunk_size} is outside the allowed range [1, inf)")
+    chunks = [dicts[i : i + chunk_size] for i in range(0, len(dicts), chunk_size)]
+    if not chunks:
+        return _sweep_chunk(vehicle, [], outputs, set, condition)
+    [vehicle_future] = client.scatter([vehicle], broadcast=True)
+    futures = [
+        client.submit(
+            _sweep_chunk,
+            vehicle_future,
+            chunk,
+            outputs,
+            set,
+            condition,
+            # the key names the chunk, so a rescheduled task is the same task
+            key=f"haltere-sweep-{_token(vehicle, chunk, outputs, set, condition)}-{k}",
+        )
+        for k, chunk in enumerate(chunks)
+    ]
+    parts = client.gather(futures)
+    names, units = parts[0][0], parts[0][1]
+    values: list[list[float]] = []
+    errors: list[str | None] = []
+    for part in parts:
+        values.extend(part[2])
+        errors.extend(part[3])
+    return names, units, values, errors
+
+
+def _token(*args: Any) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for a in args:
+        if isinstance(a, Vehicle):
+            h.update(a.to_toml().encode())
+        else:
+            h.update(json.dumps(a, sort_keys=True, default=repr).encode())
+    return h.hexdigest()[:16]

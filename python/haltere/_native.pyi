@@ -1,0 +1,159 @@
+"""Type stubs of the compiled half of the haltere package (``haltere._native``).
+
+Units are SI (m, s, kg, rad, Hz) unless a name says otherwise.
+"""
+
+from os import PathLike
+from typing import Any, Mapping, Optional, Sequence, Union
+
+import numpy
+import numpy.typing
+
+_Path = Union[str, PathLike[str]]
+_Condition = Any  # speed_m_s, perturbation_velocities, ... as keyword arguments
+
+__version__: str
+
+class TrimError(RuntimeError):
+    """The vehicle cannot be trimmed."""
+
+    cl_needed: Optional[float]
+    """Stroke-averaged lift coefficient the trim needs (None if the trim did not converge)."""
+    cl_available: Optional[float]
+    """The largest the kinematics give (None if the trim did not converge)."""
+
+class Vehicle:
+    """A validated flapping-flight vehicle."""
+
+    @staticmethod
+    def load(name_or_path: _Path) -> "Vehicle":
+        """An embedded vehicle by name or a vehicle TOML file by path."""
+    @staticmethod
+    def from_toml(text: str, source: str = "<string>") -> "Vehicle":
+        """Parse and validate vehicle TOML text; ``source`` names it in errors."""
+    def with_params(self, params: Mapping[str, Union[float, int, bool, str]]) -> "Vehicle":
+        """A new vehicle with keys set by dotted TOML path, validated as a file is."""
+    @property
+    def name(self) -> str:
+        """The vehicle's short name."""
+    @property
+    def source(self) -> str:
+        """The embedded name or file path it came from."""
+    @property
+    def mass_kg(self) -> float:
+        """Body mass, kg."""
+    def to_toml(self) -> str:
+        """The vehicle file as TOML text."""
+    def to_dict(self) -> dict[str, Any]:
+        """The vehicle file as a dict of tables."""
+    def trim(
+        self,
+        speed_m_s: float = 0.0,
+        *,
+        perturbation_velocities: bool = True,
+        spanwise_flow: bool = False,
+        blade_elements: int = 12,
+        time_steps: int = 512,
+        trim_heave: Optional[str] = None,
+        trim_pitch: Optional[str] = None,
+    ) -> dict[str, Any]:
+        """Hover or level-flight trim at ``speed_m_s`` (m/s): inputs (Hz, rad), ``theta``
+        (rad), residuals, lift-coefficient budget. Raises TrimError when infeasible."""
+    def linearize(
+        self,
+        set: str = "longitudinal",
+        perturbation_velocities: bool = True,
+        *,
+        speed_m_s: float = 0.0,
+        spanwise_flow: bool = False,
+        blade_elements: int = 12,
+        time_steps: int = 512,
+        trim_heave: Optional[str] = None,
+        trim_pitch: Optional[str] = None,
+    ) -> "Model":
+        """The stroke-averaged linear model about trim for a state set."""
+
+class Model:
+    """A linear state-space model with named states, inputs, outputs and units."""
+
+    @staticmethod
+    def from_json(text: str) -> "Model":
+        """Parse model-file JSON (the format of ``haltere linearize --json``)."""
+    @staticmethod
+    def load(spec: str) -> "Model":
+        """A model file by path, or ``published:<section>[.<prefix>]``."""
+    def to_json(self) -> str:
+        """The model file's JSON text."""
+    @property
+    def A(self) -> numpy.typing.NDArray[numpy.float64]:
+        """State matrix (n x n), 1/s in the states' units."""
+    @property
+    def B(self) -> numpy.typing.NDArray[numpy.float64]:
+        """Input matrix (n x m)."""
+    @property
+    def C(self) -> numpy.typing.NDArray[numpy.float64]:
+        """Output matrix (p x n)."""
+    @property
+    def D(self) -> numpy.typing.NDArray[numpy.float64]:
+        """Feedthrough matrix (p x m)."""
+    @property
+    def states(self) -> list[str]: ...
+    @property
+    def inputs(self) -> list[str]: ...
+    @property
+    def outputs(self) -> list[str]: ...
+    @property
+    def units(self) -> dict[str, str]:
+        """Unit of each state, input and output by name."""
+    @property
+    def provenance(self) -> dict[str, str]: ...
+    @property
+    def trim(self) -> Optional[dict[str, Any]]:
+        """The trim the model was linearized about."""
+    def poles(self) -> numpy.typing.NDArray[numpy.complex128]:
+        """Eigenvalues of A (1/s), sorted by real then imaginary part."""
+    def to_control(self) -> Any:
+        """A ``control.StateSpace`` (needs python-control)."""
+
+def simulate(
+    vehicle: Vehicle,
+    duration_s: float,
+    input: Optional[str] = None,
+    haltere_axes_names: Sequence[str] = ...,
+    hold: bool = True,
+    steps_per_wingbeat: int = 32,
+    record_every: int = 1,
+    **condition: _Condition,
+) -> tuple[list[str], list[str], list[list[float]], dict[str, Any], Optional[str]]: ...
+def sweep(
+    vehicle: Vehicle,
+    samples: Sequence[Mapping[str, Any]],
+    outputs: Sequence[str] = ("trim", "poles"),
+    set: str = "longitudinal",
+    **condition: _Condition,
+) -> tuple[list[str], list[str], list[list[float]], list[Optional[str]]]: ...
+def analyze(model: Model, reverse_sign: Sequence[str] = ()) -> dict[str, Any]: ...
+def reach(
+    model: Model,
+    inputs: Sequence[str],
+    states: Optional[Sequence[str]] = None,
+    units: str = "rad",
+    all_combinations: bool = False,
+) -> dict[str, Any]: ...
+def identify(
+    data: str, structure: str, reduce: bool = False, verify: Optional[str] = None
+) -> tuple[dict[str, Any], Model, list[str]]: ...
+def digitize(
+    views: str,
+    calibration: str,
+    vehicle: str = "drosophila-male",
+    voxel_m: Optional[float] = None,
+    frame_rate_hz: float = 7002.0,
+    roi: Optional[Sequence[int]] = None,
+) -> tuple[str, list[str], float, list[str]]: ...
+def reproduce(
+    out_dir: str,
+    only: Optional[Sequence[str]] = None,
+    published: Optional[str] = None,
+    force: bool = False,
+) -> dict[str, Any]: ...
