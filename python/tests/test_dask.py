@@ -42,7 +42,7 @@ def samples(v: haltere.Vehicle, n: int):
     m = v.mass_kg * rng.uniform(0.8, 1.25, n)
     iyy = v.to_dict()["body"]["inertia_yy_kg_m2"] * rng.uniform(0.5, 2.0, n)
     s = [{"body.mass_kg": float(a), "body.inertia_yy_kg_m2": float(b)} for a, b in zip(m, iyy)]
-    s[3]["body.mass_kg"] = 40 * v.mass_kg  # cannot hover
+    s[3]["body.mass_kg"] = 1000 * v.mass_kg  # cannot hover
     s[5]["body.mass_kg"] = -1.0  # out of range
     return s
 

@@ -89,13 +89,15 @@ def test_trim_matches_the_command(cli):
 
 def test_infeasible_trim_raises_trim_error_with_the_lift_coefficients():
     v = haltere.Vehicle.load("drosophila-male")
-    heavy = v.with_params({"body.mass_kg": 30 * v.mass_kg})
+    # twice the weight, carried by stroke amplitude, which stops at 90 deg
+    heavy = v.with_params({"body.mass_kg": 2 * v.mass_kg, "trim.heave": "amplitude"})
     with pytest.raises(haltere.TrimError) as e:
         heavy.trim()
     err = e.value
     assert isinstance(err.cl_needed, float) and isinstance(err.cl_available, float)
     assert err.cl_needed > err.cl_available > 0
-    assert "trim infeasible" in str(err)
+    assert str(err).startswith("trimming: trim infeasible")
+    assert "Phi limited to 90 deg" in str(err)
     assert f"{err.cl_needed:.3f}" in str(err) and f"{err.cl_available:.3f}" in str(err)
     with pytest.raises(haltere.TrimError):
         heavy.linearize()

@@ -16,7 +16,8 @@ def mass_samples(v: haltere.Vehicle, factors):
 
 def test_rows_are_in_sample_order_and_failures_are_rows():
     v = haltere.Vehicle.load("drosophila-male")
-    factors = [1.0, 0.8, 1.2, 40.0, 0.9, -1.0, 1.1]
+    # 1000 times the weight cannot hover below the 2000 Hz frequency limit
+    factors = [1.0, 0.8, 1.2, 1000.0, 0.9, -1.0, 1.1]
     samples = mass_samples(v, factors)
     df = haltere.sweep(v, samples, **COARSE)
     assert len(df) == len(samples)

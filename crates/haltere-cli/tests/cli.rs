@@ -1,4 +1,4 @@
-//! The `analyze` and `reach` commands on published models.
+//! The `analyze`, `reach` and `sweep` commands, and errors and reports of the others.
 
 use std::process::Command;
 
@@ -226,4 +226,67 @@ fn closed_stdout_ends_quietly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.status.success(), "{err}");
+}
+
+#[test]
+fn sweep_writes_one_row_per_sample_and_errors_as_rows() {
+    let dir = std::env::temp_dir().join(format!("haltere-sweep-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let samples = dir.join("samples.csv");
+    // the nominal fly, a heavier one, one out of range, one too heavy to hover
+    std::fs::write(&samples, "body.mass_kg\n1e-6\n1.2e-6\n-1\n1e-3\n").expect("write");
+    let out = dir.join("out.csv");
+    let _ = std::fs::remove_file(&out);
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "--vehicle",
+            "drosophila-male",
+            "--samples",
+            samples.to_str().expect("utf-8 path"),
+            "-o",
+            out.to_str().expect("utf-8 path"),
+            "--blade-elements",
+            "6",
+            "--time-steps",
+            "64",
+        ];
+        args.extend_from_slice(extra);
+        haltere(&args)
+    };
+    let (ok, _, err) = run(&[]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&out).expect("output");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header[..3], ["body.mass_kg", "trim_f", "trim_Phi"]);
+    assert_eq!(
+        header[header.len() - 3..],
+        ["pole_3_re", "pole_3_im", "error"]
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4);
+    assert!(
+        rows[0].starts_with("0.000001,") || rows[0].starts_with("1e-6,"),
+        "{}",
+        rows[0]
+    );
+    assert!(rows[2].contains("outside the allowed range"), "{}", rows[2]);
+    assert!(rows[3].contains("trim infeasible"), "{}", rows[3]);
+    let f = |r: &str| -> f64 {
+        r.split(',')
+            .nth(1)
+            .expect("trim_f")
+            .parse()
+            .expect("number")
+    };
+    assert!(f(rows[1]) > f(rows[0]), "a heavier fly flaps faster");
+    // the output is not overwritten without --force
+    let (ok, _, err) = run(&[]);
+    assert!(!ok && err.contains("--force"), "{err}");
+    let (ok, _, err) = run(&["--force", "--outputs", "poles"]);
+    assert!(ok, "{err}");
+    let header = std::fs::read_to_string(&out).expect("output");
+    assert!(header.starts_with("body.mass_kg,pole_0_re,"), "{header}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -241,7 +241,7 @@ pub fn parse_samples(text: &str, source: &str) -> Result<(Vec<String>, Vec<Sampl
 
 /// The sweep as CSV: the sample's keys (as given), the output columns, then `error`.
 /// Numbers are written in Rust's shortest round-trip form, so the file reads back to the
-/// same values.
+/// same values; a failed sample's outputs are empty.
 ///
 /// # Errors
 /// None in practice (the CSV is written to memory); a writer error is passed on.
@@ -273,7 +273,15 @@ pub fn to_csv(
                     .unwrap_or_default()
             })
             .collect();
-        rec.extend(row.values.iter().map(|x| x.to_string()));
+        // a failed sample's outputs are empty cells, as a spreadsheet or pandas reads
+        // missing values
+        rec.extend(row.values.iter().map(|x| {
+            if x.is_nan() {
+                String::new()
+            } else {
+                x.to_string()
+            }
+        }));
         rec.push(row.error.clone().unwrap_or_default());
         records.push(rec);
     }
@@ -315,7 +323,7 @@ mod tests {
             mass(0.9 * m0),
             mass(-1.0),
             mass(1.2 * m0),
-            mass(50.0 * m0),
+            mass(1000.0 * m0),
             vec![("body.mass".to_string(), Float(1.0))],
             mass(1.1 * m0),
         ];
@@ -376,7 +384,7 @@ mod tests {
 
     #[test]
     fn samples_file_round_trips_through_the_output() {
-        let text = "body.mass_kg, trim.heave\n1e-6,amplitude\n,\n";
+        let text = "body.mass_kg, trim.heave\n1e-6,amplitude\n,\n-1,\n";
         let (keys, samples) = parse_samples(text, "s.csv").unwrap();
         assert_eq!(keys, ["body.mass_kg", "trim.heave"]);
         assert_eq!(samples[0][1].1, toml::Value::String("amplitude".into()));
@@ -390,8 +398,16 @@ mod tests {
         assert_eq!(header.len(), 2 + 6 + 1);
         assert_eq!(header.last().map(String::as_str), Some("error"));
         let recs: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
-        assert_eq!(recs.len(), 2);
-        for (rec, row) in recs.iter().zip(&rows) {
+        assert_eq!(recs.len(), 3);
+        // the failed sample: its value as given, empty outputs, the error
+        assert_eq!(&recs[2][0], "-1");
+        assert!((2..8).all(|k| recs[2][k].is_empty()));
+        assert!(
+            recs[2][8].contains("outside the allowed range"),
+            "{:?}",
+            &recs[2]
+        );
+        for (rec, row) in recs.iter().zip(&rows).take(2) {
             for (k, x) in row.values.iter().enumerate() {
                 assert_eq!(rec[2 + k].parse::<f64>().unwrap().to_bits(), x.to_bits());
             }
