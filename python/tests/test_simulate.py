@@ -26,10 +26,14 @@ def test_simulate_has_the_commands_columns_and_values(cli, tmp_path):
     assert df.attrs["divergence"] is None
 
 
-def test_simulate_open_loop_differs_from_closed():
+def test_open_loop_record_has_no_input_channels():
     v = haltere.Vehicle.load("drosophila-male")
     closed = haltere.simulate(v, 0.02)
     open_ = haltere.simulate(v, 0.02, haltere=False, hold=False)
     assert open_.attrs["description"]["haltere"] is None
     assert closed.attrs["description"]["haltere"]["axes"]["pitch"] is True
-    assert list(open_.columns) == list(closed.columns)
+    # with no loop closed and no excitation the record has no input channels: the time
+    # and the twelve states alone
+    assert list(open_.columns) == list(closed.columns[:13])
+    assert open_.attrs["description"]["hold"] is None
+    assert len(closed.columns) > 13

@@ -384,7 +384,8 @@ mod tests {
 
     #[test]
     fn samples_file_round_trips_through_the_output() {
-        let text = "body.mass_kg, trim.heave\n1e-6,amplitude\n,\n-1,\n";
+        // a lighter fly trimmed by stroke amplitude, the file's fly, one out of range
+        let text = "body.mass_kg, trim.heave\n0.8e-6,amplitude\n,\n-1,\n";
         let (keys, samples) = parse_samples(text, "s.csv").unwrap();
         assert_eq!(keys, ["body.mass_kg", "trim.heave"]);
         assert_eq!(samples[0][1].1, toml::Value::String("amplitude".into()));
@@ -406,6 +407,10 @@ mod tests {
             recs[2][8].contains("outside the allowed range"),
             "{:?}",
             &recs[2]
+        );
+        assert!(
+            rows[0].error.is_none() && rows[1].error.is_none(),
+            "{rows:?}"
         );
         for (rec, row) in recs.iter().zip(&rows).take(2) {
             for (k, x) in row.values.iter().enumerate() {
