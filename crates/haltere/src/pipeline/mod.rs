@@ -29,6 +29,12 @@
 //! heave mode of about 0.9 Hz). The simulator flies about 1250 wingbeats per second per core
 //! in release, so one 18 s run of the 250 Hz Drosophila costs about 3.6 core-seconds and
 //! every identification study stays within the reproduction's ~60 s on two cores.
+//!
+//! Beside the identification route: [`condition`] is the flight condition and
+//! discretisation every front end trims and linearizes at; [`sweep`] evaluates many
+//! variants of a vehicle (overrides by TOML path) into rows of trim and poles, a row per
+//! sample whatever happens to it; [`simulate`] flies one run with its description; [`record`]
+//! identifies a recorded run; [`digitize`] measures the angles of one video recording.
 
 pub mod condition;
 pub mod digitize;
