@@ -97,6 +97,8 @@ def test_a_killed_worker_loses_no_row(client):
             w = busy[0]
             os.kill(pids[w], signal.SIGKILL)
             killed = w
+            # the sweep was still under way when its worker died
+            assert t.is_alive()
         else:
             time.sleep(0.05)
     assert killed is not None, "no chunk was seen running"
