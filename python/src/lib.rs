@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use anyhow::Context as _;
 use haltere::analysis::{AngleUnit, ModelAnalysis};
 use haltere::flight::FlightError;
 use haltere::flight::aero::AeroOptions;
@@ -294,8 +295,8 @@ impl Vehicle {
         )?;
         let v = self.inner.clone();
         let t = py
-            .detach(|| cond.trim(&v))
-            .map_err(|e| py_err(anyhow::Error::from(e).context("trimming")))?;
+            .detach(|| cond.trim(&v).context("trimming"))
+            .map_err(py_err)?;
         json_to_py(py, &haltere::json::trim(&self.inner, &t.trim))
     }
 
@@ -331,9 +332,16 @@ impl Vehicle {
         )?;
         let set = state_set(set).map_err(value_err)?;
         let v = self.inner.clone();
-        let (model, _, _) = py
-            .detach(|| cond.linearize(&v, set))
-            .map_err(|e| py_err(anyhow::Error::from(e).context("linearizing")))?;
+        // as `haltere linearize`: the trim's errors say "trimming", the linearization's
+        // are its own
+        let (model, _) = py
+            .detach(|| -> anyhow::Result<_> {
+                let t = cond.trim(&v).context("trimming")?;
+                Ok(haltere::flight::linearize::linearize(
+                    &t.average, &t.trim, set,
+                )?)
+            })
+            .map_err(py_err)?;
         Ok(Model { inner: model })
     }
 

@@ -99,8 +99,9 @@ def test_infeasible_trim_raises_trim_error_with_the_lift_coefficients():
     assert str(err).startswith("trimming: trim infeasible")
     assert "Phi limited to 90 deg" in str(err)
     assert f"{err.cl_needed:.3f}" in str(err) and f"{err.cl_available:.3f}" in str(err)
-    with pytest.raises(haltere.TrimError):
+    with pytest.raises(haltere.TrimError) as e2:
         heavy.linearize()
+    assert str(e2.value) == str(err)
 
 
 def test_poles_are_the_eigenvalues_of_a_sorted():
@@ -182,3 +183,16 @@ def test_bad_settings_are_value_errors():
         v.trim(trim_heave="wings")
     with pytest.raises(ValueError, match="no vehicle"):
         haltere.Vehicle.load("no-such-fly")
+
+
+def test_errors_are_the_commands_messages(cli):
+    import subprocess
+
+    args = ["--vehicle", "drosophila-male", "--trim-heave", "Phi", "--speed", "-1"]
+    for cmd in ("trim", "linearize"):
+        out = subprocess.run([cli.exe, cmd, *args], capture_output=True, text=True)
+        assert out.returncode != 0
+        v = haltere.Vehicle.load("drosophila-male")
+        with pytest.raises(ValueError) as e:
+            getattr(v, cmd)(speed_m_s=-1.0, trim_heave="Phi")
+        assert out.stderr.strip() == f"error: {e.value}"
