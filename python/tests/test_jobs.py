@@ -1,4 +1,4 @@
-"""Identification and digitizing: the package returns what the command prints."""
+"""Identification, digitizing and the report: the package returns what the command gives."""
 
 from __future__ import annotations
 
@@ -90,3 +90,20 @@ def test_digitize_returns_the_commands_angles(cli, tmp_path):
         [{"views": views, "calibration": seq / "calibration.csv"}] * 2
     )
     assert len(many) == 2 and all(m.equals(df) for m in many)
+
+
+def test_reproduce_returns_the_reports_results(cli, tmp_path):
+    ref_dir, out = tmp_path / "cli", tmp_path / "py"
+    cli("reproduce", "--only", "ch7-reachability", "-o", str(ref_dir))
+    results = haltere.reproduce(out, only=["ch7-reachability"])
+    assert (out / "index.html").exists()
+    # the dict is the results.json written beside the report, and the command's
+    assert results == json.loads((out / "results.json").read_text())
+    assert results == json.loads((ref_dir / "results.json").read_text())
+    assert [s["name"] for s in results["studies"]] == ["ch7-reachability"]
+    try:
+        haltere.reproduce(out, only=["ch7-reachability"])
+    except ValueError as e:
+        assert "already exists" in str(e)
+    else:
+        raise AssertionError("an existing report folder was overwritten without force")
