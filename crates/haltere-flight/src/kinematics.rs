@@ -25,6 +25,8 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
+use crate::series::{AngleHistory, FourierSeries, PeriodicTable};
+
 /// Control inputs of one wing, or their collective / differential parts (eq 3.2).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -253,7 +255,16 @@ impl Side {
 }
 
 /// The stroke-angle program `phi(t)` within the stroke plane.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+///
+/// The measured programs ([`StrokeProgram::Fourier`], [`StrokeProgram::Table`]) replay a
+/// history `h(s)` of the wingbeat phase `s = f t`, with mean `m` and fundamental amplitude
+/// `A` (the amplitude of its first harmonic). The inputs act on it as on the sinusoid:
+/// `phi = m + phi_off + (Phi / A) (h(f t) - m)`. `Phi` scales the oscillating part so that
+/// `Phi` is the amplitude of the stroke's fundamental (for a sinusoid, its amplitude), and
+/// `phi_off` shifts the mean. A file replays the measured stroke exactly at
+/// `stroke_amplitude_deg = A` and `stroke_offset_deg = 0`, which is what `kinematics fit
+/// --program fourier` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "program", rename_all = "snake_case", deny_unknown_fields)]
 pub enum StrokeProgram {
     /// `phi = Phi cos(2 pi f t) + phi_off` (eq 3.1 / 5.2).
@@ -268,6 +279,10 @@ pub enum StrokeProgram {
         /// Phase `psi2`, deg.
         psi2_deg: f64,
     },
+    /// A Fourier series of the phase (`mean_deg`, `cos_deg`, `sin_deg`).
+    Fourier(FourierSeries),
+    /// A phase-periodic table (`phase`, `angle_deg`) on a periodic cubic spline.
+    Table(PeriodicTable),
 }
 
 /// The sharpness `b` of the tanh pitch program, `alpha_g = alpha_max tanh(b sin(..))`:
@@ -275,7 +290,10 @@ pub enum StrokeProgram {
 pub const TANH_SHARPNESS: f64 = 2.7;
 
 /// The geometric pitch program `alpha_g(t)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+///
+/// The measured programs replay a history `h(s)` of the phase `s = f t` with the pitch
+/// asymmetry added as in eq 8.3: `alpha_g = h(f t) + u_d`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "program", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PitchProgram {
     /// `alpha_g = alpha_max tanh(2.7 sin(2 pi f t + zeta)) + u_d` (eq 5.3 with eq 8.3).
@@ -306,6 +324,51 @@ pub enum PitchProgram {
         /// Offset `d`, deg.
         d_deg: f64,
     },
+    /// A Fourier series of the phase (`mean_deg`, `cos_deg`, `sin_deg`).
+    Fourier(FourierSeries),
+    /// A phase-periodic table (`phase`, `angle_deg`) on a periodic cubic spline.
+    Table(PeriodicTable),
+}
+
+/// The deviation program `theta(t)`: the angle of the span out of the stroke plane,
+/// positive toward the stroke plane's dorsal side (`-z_p`). No input acts on it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "program", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DeviationProgram {
+    /// `theta = 0`: the span stays in the stroke plane (the dissertation's model).
+    #[default]
+    None,
+    /// A Fourier series of the phase (`mean_deg`, `cos_deg`, `sin_deg`).
+    Fourier(FourierSeries),
+    /// A phase-periodic table (`phase`, `angle_deg`) on a periodic cubic spline.
+    Table(PeriodicTable),
+}
+
+impl DeviationProgram {
+    /// True for the dissertation's in-plane stroke.
+    pub fn is_none(&self) -> bool {
+        matches!(self, DeviationProgram::None)
+    }
+
+    /// The measured history, if any.
+    pub fn history(&self) -> Option<&dyn AngleHistory> {
+        match self {
+            DeviationProgram::None => None,
+            DeviationProgram::Fourier(f) => Some(f),
+            DeviationProgram::Table(t) => Some(t),
+        }
+    }
+
+    /// `(theta, theta_dot)` in rad and rad/s at time `t` (s).
+    pub fn eval(&self, inp: &WingInputs, t: f64) -> (f64, f64) {
+        match self.history() {
+            None => (0.0, 0.0),
+            Some(h) => {
+                let (v, dv) = h.eval_phase(inp.f_hz * t);
+                (v, dv * inp.f_hz)
+            }
+        }
+    }
 }
 
 /// One wing's angles and rates at an instant.
@@ -319,6 +382,10 @@ pub struct WingState {
     pub alpha_g: f64,
     /// Pitch rate `alpha_g_dot`, rad/s.
     pub alpha_g_dot: f64,
+    /// Deviation `theta`, rad (0 without a deviation program).
+    pub theta: f64,
+    /// Deviation rate `theta_dot`, rad/s.
+    pub theta_dot: f64,
 }
 
 fn sech2(x: f64) -> f64 {
@@ -327,11 +394,29 @@ fn sech2(x: f64) -> f64 {
 }
 
 impl StrokeProgram {
+    /// The measured history, if any.
+    pub fn history(&self) -> Option<&dyn AngleHistory> {
+        match self {
+            StrokeProgram::Fourier(f) => Some(f),
+            StrokeProgram::Table(t) => Some(t),
+            _ => None,
+        }
+    }
+
     /// `(phi, phi_dot)` at time `t` (s) for the given inputs. The derivative is analytic.
     pub fn eval(&self, inp: &WingInputs, t: f64) -> (f64, f64) {
         let w = 2.0 * PI * inp.f_hz;
         let amp = inp.stroke_amplitude_rad;
         match *self {
+            StrokeProgram::Fourier(_) | StrokeProgram::Table(_) => {
+                let Some(h) = self.history() else {
+                    return (f64::NAN, f64::NAN);
+                };
+                let (v, dv) = h.eval_phase(inp.f_hz * t);
+                let m = h.mean_rad();
+                let k = amp / h.fundamental_rad();
+                (m + inp.stroke_offset_rad + k * (v - m), k * dv * inp.f_hz)
+            }
             StrokeProgram::Sinusoid => {
                 let (s, c) = (w * t).sin_cos();
                 (amp * c + inp.stroke_offset_rad, -amp * w * s)
@@ -356,11 +441,27 @@ impl StrokeProgram {
 }
 
 impl PitchProgram {
+    /// The measured history, if any.
+    pub fn history(&self) -> Option<&dyn AngleHistory> {
+        match self {
+            PitchProgram::Fourier(f) => Some(f),
+            PitchProgram::Table(t) => Some(t),
+            _ => None,
+        }
+    }
+
     /// `(alpha_g, alpha_g_dot)` at time `t` (s). The derivative is analytic.
     pub fn eval(&self, inp: &WingInputs, t: f64) -> (f64, f64) {
         let w = 2.0 * PI * inp.f_hz;
         let ud = inp.pitch_asymmetry_rad;
         match *self {
+            PitchProgram::Fourier(_) | PitchProgram::Table(_) => {
+                let Some(h) = self.history() else {
+                    return (f64::NAN, f64::NAN);
+                };
+                let (v, dv) = h.eval_phase(inp.f_hz * t);
+                (v + ud, dv * inp.f_hz)
+            }
             PitchProgram::Tanh {
                 amplitude_deg,
                 phase_deg,
@@ -405,14 +506,18 @@ impl PitchProgram {
     }
 }
 
-/// The kinematic programs of a vehicle: how `phi` and `alpha_g` move within a stroke.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The kinematic programs of a vehicle: how `phi`, `alpha_g` and `theta` move within a
+/// stroke.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Programs {
     /// Stroke-angle program.
     pub stroke: StrokeProgram,
     /// Geometric pitch program.
     pub pitch: PitchProgram,
+    /// Deviation program (none by default).
+    #[serde(default, skip_serializing_if = "DeviationProgram::is_none")]
+    pub deviation: DeviationProgram,
 }
 
 impl Programs {
@@ -420,13 +525,49 @@ impl Programs {
     pub fn wing_state(&self, inp: &WingInputs, t: f64) -> WingState {
         let (phi, phi_dot) = self.stroke.eval(inp, t);
         let (alpha_g, alpha_g_dot) = self.pitch.eval(inp, t);
+        let (theta, theta_dot) = self.deviation.eval(inp, t);
         WingState {
             phi,
             phi_dot,
             alpha_g,
             alpha_g_dot,
+            theta,
+            theta_dot,
         }
     }
+}
+
+/// Checks the measured programs of `programs` (`path` names the file in errors): each
+/// history's own ranges, and a stroke with a fundamental harmonic for `Phi` to scale.
+///
+/// # Errors
+/// [`crate::FlightError::OutOfRange`] naming the key.
+pub fn validate_measured(programs: &Programs, path: &str) -> Result<(), crate::FlightError> {
+    let all = [
+        ("kinematics.stroke", programs.stroke.history()),
+        ("kinematics.pitch", programs.pitch.history()),
+        ("kinematics.deviation", programs.deviation.history()),
+    ];
+    for (key, h) in all {
+        if let Some(h) = h {
+            h.validate(path, key)?;
+        }
+    }
+    if let Some(h) = programs.stroke.history() {
+        let a = h.fundamental_rad().to_degrees();
+        // 0.01 deg: below it Phi / A would amplify measurement noise by 1e4 or more.
+        if !(a.is_finite() && a >= 0.01) {
+            return Err(crate::FlightError::OutOfRange {
+                path: path.into(),
+                key: "kinematics.stroke".into(),
+                value: a,
+                allowed: "fundamental amplitude (deg) must be at least 0.01 deg, since the \
+                          stroke amplitude Phi scales the history by Phi / fundamental"
+                    .into(),
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -443,6 +584,23 @@ mod tests {
         }
     }
 
+    fn fourier() -> FourierSeries {
+        FourierSeries {
+            mean_deg: 5.0,
+            cos_deg: vec![70.0, -4.0, 3.0],
+            sin_deg: vec![6.0, 9.0, -1.5],
+        }
+    }
+
+    fn table() -> PeriodicTable {
+        let phase: Vec<f64> = (0..31).map(|k| (k as f64 + 0.2) / 31.0).collect();
+        let angle = phase
+            .iter()
+            .map(|&s| 40.0 * (2.0 * PI * s + 0.3).sin() + 8.0 * (4.0 * PI * s).cos() - 2.0)
+            .collect();
+        PeriodicTable::new(phase, angle).unwrap()
+    }
+
     fn programs() -> Vec<Programs> {
         let strokes = [
             StrokeProgram::Sinusoid,
@@ -451,6 +609,8 @@ mod tests {
                 d: 0.3,
                 psi2_deg: -25.0,
             },
+            StrokeProgram::Fourier(fourier()),
+            StrokeProgram::Table(table()),
         ];
         let pitches = [
             PitchProgram::Tanh {
@@ -467,11 +627,29 @@ mod tests {
                 psi_c_deg: 20.0,
                 d_deg: 5.0,
             },
+            PitchProgram::Fourier(fourier()),
+            PitchProgram::Table(table()),
         ];
-        strokes
-            .iter()
-            .flat_map(|&stroke| pitches.iter().map(move |&pitch| Programs { stroke, pitch }))
-            .collect()
+        let deviations = [
+            DeviationProgram::None,
+            DeviationProgram::Fourier(FourierSeries {
+                mean_deg: 2.0,
+                cos_deg: vec![0.0, 10.0],
+                sin_deg: vec![1.0, -3.0],
+            }),
+            DeviationProgram::Table(table()),
+        ];
+        let mut out = Vec::new();
+        for (i, stroke) in strokes.iter().enumerate() {
+            for pitch in &pitches {
+                out.push(Programs {
+                    stroke: stroke.clone(),
+                    pitch: pitch.clone(),
+                    deviation: deviations[i % deviations.len()].clone(),
+                });
+            }
+        }
+        out
     }
 
     #[test]
@@ -490,13 +668,110 @@ mod tests {
                 let scale = 2.0 * PI * 200.0 * 1.3;
                 let fd_phi = (sp.phi - sm.phi) / (2.0 * h);
                 let fd_alpha = (sp.alpha_g - sm.alpha_g) / (2.0 * h);
+                let fd_theta = (sp.theta - sm.theta) / (2.0 * h);
                 assert!((fd_phi - s.phi_dot).abs() < 1e-5 * scale, "{p:?} t={t}");
+                assert!((fd_theta - s.theta_dot).abs() < 1e-5 * scale, "{p:?} t={t}");
                 assert!(
                     (fd_alpha - s.alpha_g_dot).abs() < 1e-5 * scale,
                     "{p:?} t={t}"
                 );
             }
         }
+    }
+
+    #[test]
+    fn inputs_act_on_measured_programs_as_on_the_sinusoid() {
+        // A Fourier stroke with only a fundamental cosine is the sinusoid of eq 3.1 for any
+        // inputs: same value and rate to rounding (a few ulp of Phi w).
+        let inp = inputs();
+        let cos_only = StrokeProgram::Fourier(FourierSeries {
+            mean_deg: 0.0,
+            cos_deg: vec![33.0],
+            sin_deg: vec![0.0],
+        });
+        for k in 0..40 {
+            let t = (k as f64 + 0.1) / (40.0 * inp.f_hz);
+            let (a, da) = cos_only.eval(&inp, t);
+            let (b, db) = StrokeProgram::Sinusoid.eval(&inp, t);
+            assert!(
+                (a - b).abs() < 1e-14 && (da - db).abs() < 1e-10,
+                "{a} {b} {da} {db}"
+            );
+        }
+        // Phi scales the oscillation about the history's mean, phi_off shifts that mean, and
+        // u_d adds to the pitch (eq 8.3). Exact up to rounding of the affine map.
+        for stroke in [
+            StrokeProgram::Fourier(fourier()),
+            StrokeProgram::Table(table()),
+        ] {
+            let h = stroke.history().unwrap();
+            let (m, a) = (h.mean_rad(), h.fundamental_rad());
+            let nominal = WingInputs {
+                stroke_amplitude_rad: a,
+                stroke_offset_rad: 0.0,
+                ..inp
+            };
+            let doubled = WingInputs {
+                stroke_amplitude_rad: 2.0 * a,
+                stroke_offset_rad: 0.1,
+                ..inp
+            };
+            for k in 0..25 {
+                let t = k as f64 / (25.0 * inp.f_hz);
+                let (raw, draw) = h.eval_phase(inp.f_hz * t);
+                let (p0, d0) = stroke.eval(&nominal, t);
+                assert!((p0 - raw).abs() < 1e-14 && (d0 - draw * inp.f_hz).abs() < 1e-9);
+                let (p1, d1) = stroke.eval(&doubled, t);
+                assert!((p1 - (m + 0.1 + 2.0 * (raw - m))).abs() < 1e-14);
+                assert!((d1 - 2.0 * d0).abs() < 1e-9);
+            }
+        }
+        let pitch = PitchProgram::Table(table());
+        let (a0, _) = pitch.eval(
+            &WingInputs {
+                pitch_asymmetry_rad: 0.0,
+                ..inp
+            },
+            1e-4,
+        );
+        let (a1, _) = pitch.eval(&inp, 1e-4);
+        assert!((a1 - a0 - inp.pitch_asymmetry_rad).abs() < 1e-15);
+    }
+
+    #[test]
+    fn measured_programs_read_from_toml() {
+        let text = r#"
+            stroke = { program = "fourier", mean_deg = 1.0, cos_deg = [60.0, 2.0], sin_deg = [0.0, 1.0] }
+            pitch = { program = "table", phase = [0.0, 0.25, 0.5, 0.75], angle_deg = [0.0, 40.0, 0.0, -40.0] }
+            deviation = { program = "fourier", mean_deg = 0.0, cos_deg = [], sin_deg = [] }
+        "#;
+        let p: Programs = toml::from_str(text).unwrap();
+        assert_eq!(
+            p.stroke.history().unwrap().fundamental_rad(),
+            60f64.to_radians()
+        );
+        assert!(matches!(p.pitch, PitchProgram::Table(_)));
+        assert!(matches!(p.deviation, DeviationProgram::Fourier(_)));
+        // A program without deviation reads as before and writes no deviation key.
+        let p: Programs = toml::from_str(
+            r#"
+            stroke = { program = "sinusoid" }
+            pitch = { program = "tanh", amplitude_deg = 45.0, phase_deg = 24.0 }
+        "#,
+        )
+        .unwrap();
+        assert!(p.deviation.is_none());
+        assert!(!toml::to_string(&p).unwrap().contains("deviation"));
+        // A misspelt key is named.
+        let e = toml::from_str::<Programs>(
+            r#"
+            stroke = { program = "fourier", mean_deg = 1.0, cos = [60.0], sin_deg = [0.0] }
+            pitch = { program = "tanh", amplitude_deg = 45.0, phase_deg = 24.0 }
+        "#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("cos"), "{e}");
     }
 
     #[test]
@@ -534,6 +809,7 @@ mod tests {
                 amplitude_deg: 45.0,
                 phase_deg: 0.0,
             },
+            deviation: DeviationProgram::None,
         };
         // At t = 0 the stroke is at its front extreme; a quarter period later at mid-stroke.
         let s0 = p.wing_state(&inp, 0.0);

@@ -28,6 +28,7 @@ pub mod hold;
 pub mod input;
 pub mod kinematics;
 pub mod linearize;
+pub mod series;
 pub mod shared;
 pub mod sim;
 pub mod trim;

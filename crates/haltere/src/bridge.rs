@@ -237,6 +237,7 @@ pub fn kinematics_from_fits(
         programs: Programs {
             stroke: stroke_prog,
             pitch: pitch_prog,
+            deviation: Default::default(),
         },
     })
 }

@@ -120,7 +120,7 @@ impl Vehicle {
 
     /// The kinematic programs.
     pub fn programs(&self) -> Programs {
-        self.spec.kinematics.programs
+        self.spec.kinematics.programs.clone()
     }
 
     /// The nominal inputs of the file (collective only), in rad and Hz.

@@ -188,7 +188,7 @@ impl Vehicle {
             45.0,
             true,
         )?;
-        match k.programs.pitch {
+        match &k.programs.pitch {
             crate::kinematics::PitchProgram::Tanh {
                 amplitude_deg,
                 phase_deg,
@@ -196,7 +196,7 @@ impl Vehicle {
                 check(
                     p,
                     "kinematics.pitch.amplitude_deg",
-                    amplitude_deg,
+                    *amplitude_deg,
                     0.0,
                     90.0,
                     true,
@@ -204,7 +204,7 @@ impl Vehicle {
                 check(
                     p,
                     "kinematics.pitch.phase_deg",
-                    phase_deg,
+                    *phase_deg,
                     -360.0,
                     360.0,
                     true,
@@ -221,24 +221,27 @@ impl Vehicle {
                 d_deg,
             } => {
                 for (key, v) in [
-                    ("kinematics.pitch.a1_deg", a1_deg),
-                    ("kinematics.pitch.a2_deg", a2_deg),
-                    ("kinematics.pitch.d_deg", d_deg),
+                    ("kinematics.pitch.a1_deg", *a1_deg),
+                    ("kinematics.pitch.a2_deg", *a2_deg),
+                    ("kinematics.pitch.d_deg", *d_deg),
                 ] {
                     check(p, key, v, -180.0, 180.0, true)?;
                 }
-                for (key, v) in [("kinematics.pitch.b1", b1), ("kinematics.pitch.b2", b2)] {
+                for (key, v) in [("kinematics.pitch.b1", *b1), ("kinematics.pitch.b2", *b2)] {
                     check(p, key, v, 0.0, 100.0, true)?;
                 }
                 for (key, v) in [
-                    ("kinematics.pitch.psi_e_deg", psi_e_deg),
-                    ("kinematics.pitch.psi_deg", psi_deg),
-                    ("kinematics.pitch.psi_c_deg", psi_c_deg),
+                    ("kinematics.pitch.psi_e_deg", *psi_e_deg),
+                    ("kinematics.pitch.psi_deg", *psi_deg),
+                    ("kinematics.pitch.psi_c_deg", *psi_c_deg),
                 ] {
                     check(p, key, v, -360.0, 360.0, true)?;
                 }
             }
+            crate::kinematics::PitchProgram::Fourier(_)
+            | crate::kinematics::PitchProgram::Table(_) => {}
         }
+        crate::kinematics::validate_measured(&k.programs, p)?;
         if let crate::kinematics::StrokeProgram::Stretched {
             psi1_deg,
             d,
