@@ -8,6 +8,11 @@
 //! coefficients (eq 3.4, 3.6). Without the body terms the element sum reduces exactly to the
 //! classic quasi-steady lift of eq 3.3, `L = 1/2 rho S (phi_dot R)^2 r2^2 C_L`.
 //!
+//! The span follows the stroke and the deviation angle ([`WingAxes`]); the element velocity is
+//! the rate of the span direction times the radius, so a deviating wing's flow, angle of
+//! attack and force directions include the deviation. At zero deviation the arithmetic is
+//! that of eq 3.13 to the last bit.
+//!
 //! The chord line is taken as a flat plate: the angle of attack is the angle between the
 //! incident flow and the chord line folded into [0, 90] deg, so flow from behind (reverse
 //! flow) is treated like flow from ahead, which is how the dissertation neglects it (MODEL
@@ -16,7 +21,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{Programs, Side, WingInputs};
+use crate::kinematics::{Programs, Side, WingInputs, WingState};
 use crate::vehicle::{BladeElement, Vehicle};
 
 /// Switches of the aerodynamic model.
@@ -110,6 +115,57 @@ pub fn stroke_plane_axes(beta: f64) -> (Vector3<f64>, Vector3<f64>) {
     (Vector3::new(c, 0.0, -s), Vector3::new(s, 0.0, c))
 }
 
+/// The wing's axes at an instant, in S.
+///
+/// The span follows the stroke `phi` within the stroke plane and the deviation `theta` out
+/// of it, toward `-z_p` for `theta > 0`:
+/// `e_span = cos(theta) (x_p sin(phi) + sigma y_p cos(phi)) - sin(theta) z_p`.
+/// `e_stroke = x_p cos(phi) - sigma y_p sin(phi)` is the direction of increasing `phi` (it is
+/// perpendicular to the span for every `theta`), and `e_normal = cos(theta) z_p +
+/// sin(theta) (x_p sin(phi) + sigma y_p cos(phi))` completes the chordwise plane. The chord
+/// line lies at `alpha_g` from `e_stroke` toward `e_normal`: `chord = cos(alpha_g) e_stroke +
+/// sin(alpha_g) e_normal`. At `theta = 0` these are the axes of eq 3.13.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WingAxes {
+    /// Unit vector from the hinge to the tip.
+    pub span: Vector3<f64>,
+    /// Unit vector of increasing stroke angle, perpendicular to the span.
+    pub stroke: Vector3<f64>,
+    /// Unit vector completing the chordwise plane (`+z_p` at zero deviation).
+    pub normal: Vector3<f64>,
+}
+
+impl WingAxes {
+    /// The axes for stroke `phi`, deviation `theta`, stroke-plane inclination `beta` and
+    /// side sign `sigma` (+1 right, -1 left).
+    pub fn new(phi: f64, theta: f64, beta: f64, sigma: f64) -> Self {
+        let (x_p, z_p) = stroke_plane_axes(beta);
+        let y_p = Vector3::new(0.0, 1.0, 0.0);
+        let (sphi, cphi) = phi.sin_cos();
+        let radial = x_p * sphi + y_p * (sigma * cphi);
+        let stroke = x_p * cphi - y_p * (sigma * sphi);
+        let (sth, cth) = theta.sin_cos();
+        Self {
+            span: radial * cth - z_p * sth,
+            stroke,
+            normal: z_p * cth + radial * sth,
+        }
+    }
+
+    /// The chord line (leading edge direction) at geometric pitch `alpha_g`.
+    pub fn chord(&self, alpha_g: f64) -> Vector3<f64> {
+        let (sa, ca) = alpha_g.sin_cos();
+        self.stroke * ca + self.normal * sa
+    }
+
+    /// The velocity of the span point at unit distance from the hinge for rates
+    /// `phi_dot` and `theta_dot`: `d e_span / dt = cos(theta) phi_dot e_stroke -
+    /// theta_dot e_normal`.
+    pub fn span_rate(&self, theta: f64, phi_dot: f64, theta_dot: f64) -> Vector3<f64> {
+        self.stroke * (phi_dot * theta.cos()) - self.normal * theta_dot
+    }
+}
+
 /// The instantaneous aerodynamic load of one wing at time `t` (s).
 ///
 /// `elements` are the wing's blade elements ([`Vehicle::blade_elements`]).
@@ -124,13 +180,38 @@ pub fn wing_load(
     motion: &BodyMotion,
     opts: AeroOptions,
 ) -> Load {
-    let sigma = side.sign();
     let ws = programs.wing_state(inputs, t);
-    let (x_p, z_p) = stroke_plane_axes(inputs.stroke_plane_rad);
-    let y_p = Vector3::new(0.0, 1.0, 0.0);
-    let (sphi, cphi) = ws.phi.sin_cos();
-    let e_span = x_p * sphi + y_p * (sigma * cphi);
-    let e_stroke = x_p * cphi - y_p * (sigma * sphi);
+    wing_load_at(
+        vehicle,
+        elements,
+        &ws,
+        inputs.stroke_plane_rad,
+        side,
+        motion,
+        opts,
+    )
+}
+
+/// The aerodynamic load of one wing in the state `ws` with stroke-plane inclination `beta`.
+///
+/// Each element's velocity is `r d e_span / dt` ([`WingAxes::span_rate`]) plus, with
+/// perturbation velocities, the body's; the flow in the chordwise plane
+/// (`e_stroke`, `e_normal`) sets the angle of attack against the chord line at `alpha_g`.
+pub fn wing_load_at(
+    vehicle: &Vehicle,
+    elements: &[BladeElement],
+    ws: &WingState,
+    beta: f64,
+    side: Side,
+    motion: &BodyMotion,
+    opts: AeroOptions,
+) -> Load {
+    let sigma = side.sign();
+    let axes = WingAxes::new(ws.phi, ws.theta, beta, sigma);
+    let (e_span, e_stroke, e_normal) = (axes.span, axes.stroke, axes.normal);
+    // The element velocity r d e_span / dt, grouped as (phi_dot cos(theta) r) e_stroke so
+    // that at theta = 0 it is eq 3.13's (phi_dot r) e_stroke to the last bit.
+    let phi_rate = ws.phi_dot * ws.theta.cos();
     let (sa, ca) = ws.alpha_g.sin_cos();
     // Chord line and plate normal in the chordwise plane, as (stroke, normal) components.
     let (c_t, c_n) = (ca, sa);
@@ -141,11 +222,11 @@ pub fn wing_load(
     for el in elements {
         let r_p = hinge + e_span * el.r_m;
         // Velocity of the element through the air; the incident flow is its opposite.
-        let mut vel = e_stroke * (ws.phi_dot * el.r_m);
+        let mut vel = e_stroke * (phi_rate * el.r_m) - e_normal * (ws.theta_dot * el.r_m);
         if opts.perturbation_velocities {
             vel += motion.velocity_m_s + motion.rates_rad_s.cross(&r_p);
         }
-        let (u_t, u_n) = (-vel.dot(&e_stroke), -vel.dot(&z_p));
+        let (u_t, u_n) = (-vel.dot(&e_stroke), -vel.dot(&e_normal));
         let speed2_chord = u_t * u_t + u_n * u_n;
         if speed2_chord == 0.0 {
             continue;
@@ -172,7 +253,7 @@ pub fn wing_load(
         let cd = drag_coefficient(alpha);
         let f_t = q_area * (cl * l_t + cd * dt);
         let f_n = q_area * (cl * l_n + cd * dn);
-        let force = e_stroke * f_t + z_p * f_n;
+        let force = e_stroke * f_t + e_normal * f_n;
         load.force_n += force;
         load.moment_n_m += r_p.cross(&force);
     }
@@ -240,6 +321,100 @@ mod tests {
                     "n={n} t={t}: {lift_up} vs {}",
                     sign * expected_mag
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn wing_axes_are_the_euler_rotations_and_their_rates() {
+        // Right wing: R = R_P Rz(-phi) Rx(-theta) Ry(-alpha_g) carries the wing's rest axes
+        // (chord x, span y) to S; the left wing is its mirror in the x-z plane. Rounding only
+        // (1e-15). The span rate against a central difference in time, h = 1e-7 s for rates
+        // ~ 2 pi 400 rad/s: error h^2 |third derivative| / 6 ~ 1e-14 (2.5e3)^3 / 6 ~ 3e-5,
+        // rounding 1e-16 / 1e-7 ~ 1e-9; bound 1e-4 of rates ~ 1e3.
+        use nalgebra::{Rotation3, Vector3 as V};
+        let (x, y, z) = (V::x_axis(), V::y_axis(), V::z_axis());
+        for &(phi, theta, beta, alpha) in &[
+            (0.3, 0.0, 0.0, 0.7),
+            (-1.1, 0.25, 0.2, -0.4),
+            (0.9, -0.4, -0.5, 1.3),
+        ] {
+            let r = Rotation3::from_axis_angle(&y, beta)
+                * Rotation3::from_axis_angle(&z, -phi)
+                * Rotation3::from_axis_angle(&x, -theta)
+                * Rotation3::from_axis_angle(&y, -alpha);
+            let a = WingAxes::new(phi, theta, beta, 1.0);
+            assert!((a.span - r * V::y()).norm() < 1e-15);
+            assert!((a.chord(alpha) - r * V::x()).norm() < 1e-15);
+            let mirror = |v: V<f64>| V::new(v.x, -v.y, v.z);
+            let l = WingAxes::new(phi, theta, beta, -1.0);
+            assert!((l.span - mirror(r * V::y())).norm() < 1e-15);
+            assert!((l.chord(alpha) - mirror(r * V::x())).norm() < 1e-15);
+            assert!(a.span.dot(&a.stroke).abs() < 1e-15 && a.span.dot(&a.normal).abs() < 1e-15);
+        }
+        let w = 2.0 * std::f64::consts::PI * 200.0;
+        let phi = |t: f64| 1.2 * (w * t).cos();
+        let theta = |t: f64| 0.3 * (2.0 * w * t).sin();
+        let h = 1e-7;
+        for k in 0..20 {
+            let t = k as f64 / (20.0 * 200.0);
+            let a = WingAxes::new(phi(t), theta(t), 0.1, 1.0);
+            let rate = a.span_rate(
+                theta(t),
+                -1.2 * w * (w * t).sin(),
+                0.6 * w * (2.0 * w * t).cos(),
+            );
+            let fd = (WingAxes::new(phi(t + h), theta(t + h), 0.1, 1.0).span
+                - WingAxes::new(phi(t - h), theta(t - h), 0.1, 1.0).span)
+                / (2.0 * h);
+            assert!((fd - rate).norm() < 1e-4, "t={t}: {fd} vs {rate}");
+        }
+    }
+
+    #[test]
+    fn constant_deviation_is_a_rotated_frame() {
+        // At a constant deviation theta0 the span sweeps a cone: each element moves at
+        // cos(theta0) phi_dot r along e_stroke, and the chordwise plane is the zero-deviation
+        // one turned about e_stroke (by -theta0 on the right wing, its mirror on the left).
+        // So the force is the zero-deviation wing's at phi_dot cos(theta0), rotated: the same
+        // arithmetic in a turned frame, equal to rounding (1e-12 of the force).
+        use nalgebra::{Rotation3, Unit};
+        let v = Vehicle::load("drosophila-male").unwrap();
+        let el = v.blade_elements(7).unwrap();
+        let opts = AeroOptions {
+            perturbation_velocities: false,
+            spanwise_flow: false,
+        };
+        for &(phi, phi_dot, theta, alpha, beta) in &[
+            (0.4, -900.0, 0.3, 0.8, 0.0),
+            (-0.9, 1200.0, -0.2, -0.6, 0.3),
+            (1.1, 300.0, 0.5, 0.2, -0.2),
+        ] {
+            for side in Side::BOTH {
+                let tilted = WingState {
+                    phi,
+                    phi_dot,
+                    alpha_g: alpha,
+                    alpha_g_dot: 0.0,
+                    theta,
+                    theta_dot: 0.0,
+                };
+                let flat = WingState {
+                    phi_dot: phi_dot * theta.cos(),
+                    theta: 0.0,
+                    ..tilted
+                };
+                let m = BodyMotion::default();
+                let ft = wing_load_at(&v, &el, &tilted, beta, side, &m, opts).force_n;
+                let ff = wing_load_at(&v, &el, &flat, beta, side, &m, opts).force_n;
+                let axis = Unit::new_normalize(WingAxes::new(phi, 0.0, beta, side.sign()).stroke);
+                let turned = Rotation3::from_axis_angle(&axis, -theta * side.sign()) * ff;
+                assert!(
+                    (ft - turned).norm() < 1e-12 * ff.norm(),
+                    "{side:?}: {ft} {turned}"
+                );
+                // and the deviation matters: the turned force is not the flat one
+                assert!(ff.norm() > 0.0 && (ft - ff).norm() > 1e-3 * ff.norm());
             }
         }
     }
