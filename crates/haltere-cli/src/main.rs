@@ -32,6 +32,8 @@ enum Command {
     Kinematics(cmd::kinematics::Args),
     /// Time history of the within-stroke model with haltere and hold loops and excitations.
     Simulate(cmd::simulate::Args),
+    /// Within-stroke aerodynamic forces and moments at the nominal inputs, per wing and total.
+    Forces(cmd::forces::Args),
     /// Floquet multipliers of the hover orbit beside the averaged model's exp(lambda T).
     Floquet(cmd::floquet::Args),
     /// Identify a linear model from a recorded run (frequency-domain, CIFER cost).
@@ -94,6 +96,7 @@ fn main() -> std::process::ExitCode {
         Command::Digitize(a) => cmd::digitize::run(&a),
         Command::Kinematics(a) => cmd::kinematics::run(&a),
         Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Forces(args) => cmd::forces::run(&args),
         Command::Floquet(args) => cmd::floquet::run(&args),
         Command::Identify(args) => cmd::identify::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),

@@ -22,6 +22,7 @@ pub mod average;
 pub mod body;
 pub mod error;
 pub mod floquet;
+pub mod forces;
 pub mod fuzz_entry;
 pub mod haltere;
 pub mod hold;

@@ -37,3 +37,35 @@ pub fn floquet(
         "blade_elements": blade_elements,
     })
 }
+
+/// The stroke-mean loads of `haltere forces`: per wing and total, in stability,
+/// stroke-plane and body axes, with the weight and the mean vertical force over it.
+pub fn forces(vehicle: &Vehicle, f: &haltere_flight::forces::StrokeForces) -> Value {
+    use haltere_flight::forces::Axes;
+    let load = |l: &haltere_flight::aero::Load| {
+        let mut by_axes = serde_json::Map::new();
+        for axes in Axes::ALL {
+            let r = f.in_axes(l, axes);
+            by_axes.insert(
+                axes.name().into(),
+                json!({
+                    "force_n": [r.force_n.x, r.force_n.y, r.force_n.z],
+                    "moment_n_m": [r.moment_n_m.x, r.moment_n_m.y, r.moment_n_m.z],
+                }),
+            );
+        }
+        Value::Object(by_axes)
+    };
+    json!({
+        "vehicle": vehicle.name(),
+        "frequency_hz": f.frequency_hz,
+        "time_steps": f.samples.len(),
+        "weight_n": f.weight_n,
+        "mean_vertical_force_over_weight": f.mean_vertical_force_over_weight(),
+        "mean": {
+            "right": load(&f.mean_right),
+            "left": load(&f.mean_left),
+            "total": load(&f.mean_total()),
+        },
+    })
+}

@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod digitize;
 pub mod flight_args;
 pub mod floquet;
+pub mod forces;
 pub mod identify;
 pub mod kinematics;
 pub mod linearize;
