@@ -9,7 +9,10 @@ use haltere_digitize::curve_fit::{Fit, Program, ProgramKind, fit};
 use haltere_digitize::pipeline::AngleRecord;
 use haltere_digitize::synth::{Kinematics, ModelInsect};
 use haltere_digitize::tsa::{average, downward_crossings};
-use haltere_flight::kinematics::{PitchProgram, Programs, StrokeProgram, TANH_SHARPNESS};
+use haltere_flight::kinematics::{
+    DeviationProgram, PitchProgram, Programs, StrokeProgram, TANH_SHARPNESS,
+};
+use haltere_flight::series::FourierSeries;
 use haltere_flight::vehicle::{KinematicsSpec, Vehicle, VehicleFile};
 use serde::Serialize;
 
@@ -138,6 +141,117 @@ pub fn fit_kinematics(
         beats,
         wings,
     })
+}
+
+/// The Fourier series of order `order` through values `y_rad` at equally spaced phases
+/// `phase` (cycles) covering one cycle, such as the bins of a time-synchronous average. On
+/// an equally spaced grid of `n > 2 order` points the discrete projections
+/// `a_k = 2/n sum y cos(2 pi k s)`, `b_k = 2/n sum y sin(2 pi k s)` are the least-squares
+/// coefficients, since the sampled harmonics are orthogonal.
+///
+/// # Errors
+/// Unequal lengths, or `2 order >= n`.
+pub fn fourier_fit(phase: &[f64], y_rad: &[f64], order: usize) -> Result<FourierSeries> {
+    let n = y_rad.len();
+    if phase.len() != n || 2 * order >= n {
+        bail!(
+            "a Fourier series of order {order} needs more than {} equally spaced samples; \
+             have {n} (and {} phases)",
+            2 * order,
+            phase.len()
+        );
+    }
+    let nf = n as f64;
+    let mean = y_rad.iter().sum::<f64>() / nf;
+    let (mut cos_deg, mut sin_deg) = (Vec::new(), Vec::new());
+    for k in 1..=order {
+        let (mut a, mut b) = (0.0, 0.0);
+        for (s, y) in phase.iter().zip(y_rad) {
+            let (sn, cs) = (2.0 * PI * k as f64 * s).sin_cos();
+            a += y * cs;
+            b += y * sn;
+        }
+        cos_deg.push((2.0 * a / nf).to_degrees());
+        sin_deg.push((2.0 * b / nf).to_degrees());
+    }
+    Ok(FourierSeries {
+        mean_deg: mean.to_degrees(),
+        cos_deg,
+        sin_deg,
+    })
+}
+
+/// A vehicle file's `[kinematics]` table of Fourier programs of order `order` for the
+/// stroke, pitch and deviation of one wing (`wing` 0 right, 1 left), from the
+/// time-synchronous average over `bins` phase bins. The time origin is the first averaged
+/// beat's start (the stroke's downward crossing). The stroke replays exactly at the written
+/// `stroke_amplitude_deg` (the fundamental's amplitude) and `stroke_offset_deg = 0`
+/// ([`StrokeProgram`]). The angles are taken with the digitizer's signs, as
+/// [`kinematics_from_fits`] takes them; `base` supplies the stroke-plane inclination and the
+/// ranges the table must meet.
+///
+/// # Errors
+/// Too few frames or beats, too high an order, or a table outside the vehicle's ranges.
+pub fn fourier_block(
+    base: &VehicleFile,
+    records: &[AngleRecord],
+    order: usize,
+    bins: usize,
+    wing: usize,
+) -> Result<String> {
+    if records.len() < 8 || wing > 1 {
+        bail!("{} frames; need several wingbeats", records.len());
+    }
+    let t: Vec<f64> = records.iter().map(|r| r.t_s).collect();
+    let angle = |f: fn(&haltere_digitize::angles::WingAngles) -> f64| -> Vec<f64> {
+        records.iter().map(|r| f(&r.wings[wing])).collect()
+    };
+    let stroke_rad = angle(|w| w.stroke_rad);
+    let cuts = downward_crossings(&t, &stroke_rad)?;
+    let mut series = Vec::new();
+    let mut freq = 0.0;
+    let mut beats = 0;
+    for y in [
+        stroke_rad,
+        angle(|w| w.pitch_rad),
+        angle(|w| w.deviation_rad),
+    ] {
+        let avg = average(&t, &y, &cuts, bins)?;
+        freq = avg.freq_hz;
+        beats = avg.beats;
+        series.push(fourier_fit(&avg.phase, &avg.mean, order)?);
+    }
+    let [stroke, pitch, deviation]: [FourierSeries; 3] = series
+        .try_into()
+        .map_err(|_| anyhow!("three angles were averaged"))?;
+    let spec = KinematicsSpec {
+        frequency_hz: freq,
+        stroke_amplitude_deg: stroke.fundamental_rad().to_degrees(),
+        stroke_plane_deg: base.kinematics.stroke_plane_deg,
+        stroke_offset_deg: 0.0,
+        pitch_asymmetry_deg: 0.0,
+        programs: Programs {
+            stroke: StrokeProgram::Fourier(stroke),
+            pitch: PitchProgram::Fourier(pitch),
+            deviation: DeviationProgram::Fourier(deviation),
+        },
+    };
+    let mut check = base.clone();
+    check.kinematics = spec.clone();
+    Vehicle::from_spec(check, &base.name)
+        .map_err(|e| anyhow!("the fitted kinematics are outside what the vehicle allows: {e}"))?;
+    #[derive(serde::Serialize)]
+    struct Table {
+        kinematics: KinematicsSpec,
+    }
+    let body = toml::to_string(&Table { kinematics: spec })?;
+    Ok(format!(
+        "# Fitted by `haltere kinematics fit --program fourier --order {order}`: Fourier \
+         series of the\n# time-synchronous average of {beats} beats over {bins} phase bins, \
+         time origin at the\n# first beat's start. stroke_plane_deg is {}'s: the angles are \
+         measured in the\n# stroke-plane frame and cannot give it.\n{body}",
+        base.name
+    ))
 }
 
 /// Wraps an angle to (-180, 180] deg.
@@ -435,6 +549,31 @@ mod tests {
             e.contains("kinematics.pitch.amplitude_deg") && e.contains("[0, 90]"),
             "{e}"
         );
+    }
+
+    /// The Fourier fit of equally spaced samples of a series of order 3 returns its
+    /// coefficients to rounding (1e-12 deg), and a higher order adds zeros; an order the
+    /// samples cannot resolve is refused.
+    #[test]
+    fn fourier_fit_recovers_a_series() {
+        let n = 64;
+        let phase: Vec<f64> = (0..n).map(|k| (k as f64 + 0.5) / n as f64).collect();
+        let truth = FourierSeries {
+            mean_deg: 4.0,
+            cos_deg: vec![70.0, -3.0, 1.5],
+            sin_deg: vec![-8.0, 2.0, 0.5],
+        };
+        let y: Vec<f64> = phase.iter().map(|&s| truth.eval_phase(s).0).collect();
+        let f = fourier_fit(&phase, &y, 5).expect("fit");
+        assert!((f.mean_deg - 4.0).abs() < 1e-12);
+        for k in 0..5 {
+            let (a, b) = (
+                truth.cos_deg.get(k).copied().unwrap_or(0.0),
+                truth.sin_deg.get(k).copied().unwrap_or(0.0),
+            );
+            assert!((f.cos_deg[k] - a).abs() < 1e-12 && (f.sin_deg[k] - b).abs() < 1e-12);
+        }
+        assert!(fourier_fit(&phase, &y, 32).is_err());
     }
 
     /// The model takes the vehicle file's planform (mean chord = S / R) and scales the

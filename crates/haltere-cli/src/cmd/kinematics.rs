@@ -31,8 +31,13 @@ struct FitArgs {
     angles: PathBuf,
     /// Program for stroke (sinusoid, eq2.2) or pitch (tanh, eq2.3); the other angle keeps
     /// its default (stroke eq2.2, pitch tanh). Deviation is fitted with a sinusoid.
+    /// `fourier` fits Fourier series of `--order` to stroke, pitch and deviation and needs
+    /// `--toml`.
     #[arg(long)]
     program: Option<String>,
+    /// Order of the Fourier series of `--program fourier`.
+    #[arg(long, default_value_t = 5)]
+    order: usize,
     /// Phase bins per wingbeat.
     #[arg(long, default_value_t = 64)]
     bins: usize,
@@ -68,6 +73,21 @@ pub fn run(args: &Args) -> Result<()> {
     let text = std::fs::read_to_string(&a.angles)
         .with_context(|| format!("reading {}", a.angles.display()))?;
     let rec = read_angles_csv(&text).with_context(|| format!("{}", a.angles.display()))?;
+    if a.program.as_deref() == Some("fourier") {
+        let Some(path) = &a.toml else {
+            anyhow::bail!(
+                "--program fourier writes a vehicle [kinematics] table: give --toml FILE"
+            );
+        };
+        let base = Vehicle::load(&a.vehicle)?;
+        let text =
+            haltere::bridge::fourier_block(&base.spec, &rec, a.order, a.bins, a.wing as usize)
+                .with_context(|| format!("{}", a.angles.display()))?;
+        print!("{text}");
+        crate::output::write_new_file(path, &text, a.force)?;
+        eprintln!("wrote {}", path.display());
+        return Ok(());
+    }
     let (mut stroke_kind, mut pitch_kind) = (ProgramKind::Eq22, ProgramKind::Tanh);
     if let Some(p) = &a.program {
         match ProgramKind::parse(p)? {
