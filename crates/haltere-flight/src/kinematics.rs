@@ -775,6 +775,33 @@ mod tests {
     }
 
     #[test]
+    fn measured_programs_are_validated_by_key() {
+        let mut p = Programs {
+            stroke: StrokeProgram::Fourier(FourierSeries {
+                mean_deg: 3.0,
+                cos_deg: vec![0.0, 20.0],
+                sin_deg: vec![0.0, 0.0],
+            }),
+            pitch: PitchProgram::Table(table()),
+            deviation: DeviationProgram::None,
+        };
+        // No fundamental: Phi has nothing to scale.
+        let e = validate_measured(&p, "v.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("v.toml: kinematics.stroke = 0 ") && e.contains("0.01 deg"),
+            "{e}"
+        );
+        p.stroke = StrokeProgram::Fourier(fourier());
+        assert!(validate_measured(&p, "v.toml").is_ok());
+        p.deviation = DeviationProgram::Table(PeriodicTable::from(crate::series::TableSpec {
+            phase: vec![0.0, 0.3, 0.2, 0.9],
+            angle_deg: vec![0.0; 4],
+        }));
+        let e = validate_measured(&p, "v.toml").unwrap_err().to_string();
+        assert!(e.contains("kinematics.deviation.phase[2] = 0.2 "), "{e}");
+    }
+
+    #[test]
     fn collective_differential_round_trip() {
         let right = inputs();
         let left = WingInputs {
