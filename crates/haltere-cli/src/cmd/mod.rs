@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod digitize;
 pub mod flight_args;
 pub mod floquet;
+pub mod forces;
 pub mod identify;
 pub mod kinematics;
 pub mod linearize;
