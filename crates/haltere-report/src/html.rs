@@ -417,23 +417,13 @@ pub fn render(results: &Results) -> String {
             .collect::<String>()
     );
     let f = &sm.fidelity;
-    let rated = f.total - f.not_reproduced;
-    let pct = |n: usize| {
-        if rated == 0 {
-            0.0
-        } else {
-            100.0 * n as f64 / rated as f64
-        }
-    };
+    let [tol, q, x2, sign] = f.cumulative_percent();
     let _ = writeln!(
         h,
-        "<p>Of {rated} computed numbers with a value of ours ({} more not reproduced): {:.0} % within tolerance, \
-         {:.0} % within 25 %, {:.0} % within a factor of 2, {:.0} % of the opposite sign.</p>",
+        "<p>Of {} computed numbers with a value of ours ({} more not reproduced): {tol:.0} % within \
+         tolerance, {q:.0} % within 25 %, {x2:.0} % within a factor of 2, {sign:.0} % of the opposite sign.</p>",
+        f.rated(),
         f.not_reproduced,
-        pct(f.within_tolerance),
-        pct(f.within_tolerance + f.within_25_percent),
-        pct(f.within_tolerance + f.within_25_percent + f.within_2x),
-        pct(f.opposite_sign),
     );
     let _ = writeln!(
         h,

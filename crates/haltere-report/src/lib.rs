@@ -134,23 +134,12 @@ pub fn terminal_summary(results: &Results) -> String {
         &sm.fidelity,
     );
     let f = &sm.fidelity;
-    let rated = f.total - f.not_reproduced;
-    let pct = |n: usize| {
-        if rated == 0 {
-            0.0
-        } else {
-            100.0 * n as f64 / rated as f64
-        }
-    };
+    let [tol, q, x2, sign] = f.cumulative_percent();
     let _ = writeln!(
         s,
-        "computed numbers: {} rated ({} not reproduced); within tolerance {:.0} %, within 25 % {:.0} %, within 2x {:.0} %, opposite sign {:.0} %",
-        rated,
+        "computed numbers: {} rated ({} not reproduced); within tolerance {tol:.0} %, within 25 % {q:.0} %, within 2x {x2:.0} %, opposite sign {sign:.0} %",
+        f.rated(),
         f.not_reproduced,
-        pct(f.within_tolerance),
-        pct(f.within_tolerance + f.within_25_percent),
-        pct(f.within_tolerance + f.within_25_percent + f.within_2x),
-        pct(f.opposite_sign)
     );
     s
 }

@@ -344,6 +344,32 @@ impl Fidelity {
         self.total += o.total;
     }
 
+    /// Rows with a value of ours (all but the not reproduced).
+    pub fn rated(&self) -> usize {
+        self.total - self.not_reproduced
+    }
+
+    /// Cumulative shares of the rated rows, in percent: within tolerance, within 25 %,
+    /// within 2x, and of the opposite sign (0 when nothing is rated).
+    pub fn cumulative_percent(&self) -> [f64; 4] {
+        let rated = self.rated();
+        let pct = |n: usize| {
+            if rated == 0 {
+                0.0
+            } else {
+                100.0 * n as f64 / rated as f64
+            }
+        };
+        let tol = self.within_tolerance;
+        let q = tol + self.within_25_percent;
+        [
+            pct(tol),
+            pct(q),
+            pct(q + self.within_2x),
+            pct(self.opposite_sign),
+        ]
+    }
+
     /// The bands with their `results.json` names, in order.
     pub fn bands(&self) -> [(&'static str, usize); 6] {
         [
@@ -446,5 +472,26 @@ impl Results {
             .expect("results hold only strings, numbers and maps with string keys");
         s.push('\n');
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cumulative_shares_count_rated_rows_only() {
+        let f = Fidelity {
+            within_tolerance: 1,
+            within_25_percent: 1,
+            within_2x: 2,
+            beyond_2x: 3,
+            opposite_sign: 1,
+            not_reproduced: 2,
+            total: 10,
+        };
+        assert_eq!(f.rated(), 8);
+        assert_eq!(f.cumulative_percent(), [12.5, 25.0, 50.0, 12.5]);
+        assert_eq!(Fidelity::default().cumulative_percent(), [0.0; 4]);
     }
 }
