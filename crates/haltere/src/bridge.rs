@@ -236,15 +236,7 @@ pub fn fourier_block(
             deviation: DeviationProgram::Fourier(deviation),
         },
     };
-    let mut check = base.clone();
-    check.kinematics = spec.clone();
-    Vehicle::from_spec(check, &base.name)
-        .map_err(|e| anyhow!("the fitted kinematics are outside what the vehicle allows: {e}"))?;
-    #[derive(serde::Serialize)]
-    struct Table {
-        kinematics: KinematicsSpec,
-    }
-    let body = toml::to_string(&Table { kinematics: spec })?;
+    let body = checked_kinematics_table(base, spec)?;
     Ok(format!(
         "# Fitted by `haltere kinematics fit --program fourier --order {order}`: Fourier \
          series of the\n# time-synchronous average of {beats} beats over {bins} phase bins, \
@@ -366,15 +358,7 @@ pub fn vehicle_block(
     pitch: &Fit,
 ) -> Result<String> {
     let spec = kinematics_from_fits(&base.kinematics, freq_hz, &stroke.program, &pitch.program)?;
-    let mut check = base.clone();
-    check.kinematics = spec.clone();
-    Vehicle::from_spec(check, &base.name)
-        .map_err(|e| anyhow!("the fitted kinematics are outside what the vehicle allows: {e}"))?;
-    #[derive(serde::Serialize)]
-    struct Table {
-        kinematics: KinematicsSpec,
-    }
-    let body = toml::to_string(&Table { kinematics: spec })?;
+    let body = checked_kinematics_table(base, spec)?;
     let mut text = format!(
         "# Fitted by `haltere kinematics fit` (time-synchronous average of the digitized\n\
          # angles): stroke {:?} (R^2 = {:.4}), pitch {:?} (R^2 = {:.4}). Time origin at the\n\
@@ -394,6 +378,20 @@ pub fn vehicle_block(
     }
     text.push_str(&body);
     Ok(text)
+}
+
+/// The `[kinematics]` table of `spec` as TOML, after checking that `base` with these
+/// kinematics is a valid vehicle.
+fn checked_kinematics_table(base: &VehicleFile, spec: KinematicsSpec) -> Result<String> {
+    let mut check = base.clone();
+    check.kinematics = spec.clone();
+    Vehicle::from_spec(check, &base.name)
+        .map_err(|e| anyhow!("the fitted kinematics are outside what the vehicle allows: {e}"))?;
+    #[derive(serde::Serialize)]
+    struct Table {
+        kinematics: KinematicsSpec,
+    }
+    Ok(toml::to_string(&Table { kinematics: spec })?)
 }
 
 #[cfg(test)]
