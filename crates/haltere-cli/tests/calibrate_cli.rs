@@ -1,5 +1,6 @@
 //! `haltere calibrate`: a trim target met by one wing-shape key, the calibrated vehicle file
-//! written with its provenance comment and valid as a vehicle, and an existing file kept.
+//! written with its provenance comment, new name and description and valid as a vehicle, an
+//! existing file kept, and stages that name different vehicles refused.
 
 use std::process::Command;
 
@@ -34,6 +35,10 @@ fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
         "calibrate",
         spec.to_str().expect("utf-8"),
         "--json",
+        "--name",
+        "fast-fly",
+        "--description",
+        "a fly with a shorter second moment",
         "-o",
         out.to_str().expect("utf-8"),
     ];
@@ -56,6 +61,12 @@ fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
         "{text}"
     );
     assert!(text.contains(&format!("r2_hat = {r2:e}")), "{text}");
+    assert!(
+        text.starts_with("# Calibrated from drosophila-male by `haltere calibrate")
+            && text.contains("\nname = \"fast-fly\"\n")
+            && text.contains("\ndescription = \"a fly with a shorter second moment\"\n"),
+        "{text}"
+    );
     let (ok, trim_out, err) =
         haltere(&["trim", "--vehicle", out.to_str().expect("utf-8"), "--json"]);
     assert!(ok, "{err}");
@@ -71,5 +82,37 @@ fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
     // The output file is never overwritten without --force.
     let (ok, _, err) = haltere(&args);
     assert!(!ok && err.contains("already exists"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn stages_must_name_one_vehicle() {
+    let dir = std::env::temp_dir().join(format!("haltere-stages-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let spec = |vehicle: &str, file: &str| {
+        let path = dir.join(file);
+        std::fs::write(
+            &path,
+            format!(
+                "vehicle = \"{vehicle}\"\n[[free]]\nkey = \"wing.r2_hat\"\n\
+                 [[target]]\nname = \"f0\"\ntrim = \"f\"\nvalue = 230.0\nsigma = 2.0\n"
+            ),
+        )
+        .expect("write spec");
+        path.to_str().expect("utf-8").to_string()
+    };
+    let a = spec("drosophila-male", "a.toml");
+    let b = spec("calliphora", "b.toml");
+    let (ok, _, err) = haltere(&["calibrate", &a, &b]);
+    assert!(
+        !ok,
+        "two vehicles in one staged calibration must be refused"
+    );
+    assert!(
+        err.contains("stage 2")
+            && err.contains("\"calliphora\"")
+            && err.contains("drosophila-male"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -627,6 +627,20 @@ pub struct Calibration {
 /// linearize at the start.
 pub fn calibrate(spec: &Spec, progress: &dyn Fn(usize)) -> Result<Calibration> {
     let base = Vehicle::load(&spec.vehicle)?;
+    calibrate_vehicle(spec, &base, progress)
+}
+
+/// Runs a calibration from `base` instead of the vehicle that `spec` names: a later stage
+/// of a staged calibration starts from the vehicle the stage before it calibrated (the
+/// longitudinal keys fitted untrimmed to Table 5.1, say, then the lateral ones at trim).
+///
+/// # Errors
+/// As [`calibrate`].
+pub fn calibrate_vehicle(
+    spec: &Spec,
+    base: &Vehicle,
+    progress: &dyn Fn(usize),
+) -> Result<Calibration> {
     let mut settings = AverageSettings::default();
     if let Some(n) = spec.time_steps {
         settings.time_steps = n;
@@ -637,7 +651,7 @@ pub fn calibrate(spec: &Spec, progress: &dyn Fn(usize)) -> Result<Calibration> {
     let keys: Vec<String> = spec.free.iter().map(|f| f.key.clone()).collect();
     let x0: Vec<f64> = keys
         .iter()
-        .map(|k| key_value(&base, k))
+        .map(|k| key_value(base, k))
         .collect::<Result<_>>()?;
     let mut maps = Vec::new();
     let mut bounds = Vec::new();
@@ -645,7 +659,7 @@ pub fn calibrate(spec: &Spec, progress: &dyn Fn(usize)) -> Result<Calibration> {
         let (lo, hi) = match (f.lower, f.upper) {
             (Some(lo), Some(hi)) => (lo, hi),
             (lo, hi) => {
-                let (alo, ahi) = allowed_range(&base, &f.key)?;
+                let (alo, ahi) = allowed_range(base, &f.key)?;
                 (lo.unwrap_or(alo), hi.unwrap_or(ahi))
             }
         };
@@ -654,7 +668,7 @@ pub fn calibrate(spec: &Spec, progress: &dyn Fn(usize)) -> Result<Calibration> {
     }
     let model = Model {
         spec,
-        base: &base,
+        base,
         keys: keys.clone(),
         settings,
     };
@@ -945,7 +959,7 @@ mod tests {
 
     #[test]
     fn allowed_ranges_are_read_from_the_validation() {
-        let v = Vehicle::load("drosophila-male").expect("embedded");
+        let v = Vehicle::load("drosophila-male-estimates").expect("embedded");
         assert_eq!(
             allowed_range(&v, "body.inertia_yy_kg_m2").expect("range"),
             (0.0, f64::INFINITY)
@@ -955,7 +969,7 @@ mod tests {
     }
 
     const SPEC: &str = r#"
-vehicle = "drosophila-male"
+vehicle = "drosophila-male-estimates"
 time_steps = 48
 blade_elements = 6
 [[free]]
@@ -1012,7 +1026,7 @@ sigma_percent = 5.0
     /// perturbed start must return those values, within their Cramer-Rao bounds.
     #[test]
     fn recovers_known_parameters_from_its_own_linearization() {
-        let v = Vehicle::load("drosophila-male").expect("embedded");
+        let v = Vehicle::load("drosophila-male-estimates").expect("embedded");
         let truth = [("body.inertia_yy_kg_m2", 7.0e-13), ("hinge.dz_m", -2.2e-4)];
         let mut spec = Spec::parse(SPEC, "t").expect("valid");
         spec.free = truth
@@ -1141,10 +1155,113 @@ sigma_percent = 5.0
         assert!(n >= 2, "{n} calibration files");
     }
 
+    /// The embedded calibrated vehicles are their `-estimates` files with only the keys of
+    /// their calibration stages changed, and those values sit at the calibration's optimum:
+    /// started from the committed file, each stage's cost is already at its floor. The stages
+    /// fit as many keys as targets, so the floor is zero; the committed values carry 16
+    /// digits, so a normalized residual above 1e-4 (cost 1e-8) would mean a stale file.
+    #[test]
+    fn embedded_vehicles_are_their_estimates_calibrated() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calibrations");
+        for (vehicle, stages) in [
+            (
+                "drosophila-male",
+                &[
+                    "drosophila-male-1-table-5-1.toml",
+                    "drosophila-male-2-lateral.toml",
+                ][..],
+            ),
+            ("calliphora", &["calliphora.toml"][..]),
+        ] {
+            let calibrated = Vehicle::load(vehicle).expect("embedded");
+            let estimates = Vehicle::load(&format!("{vehicle}-estimates")).expect("embedded");
+            let specs: Vec<Spec> = stages
+                .iter()
+                .map(|f| Spec::load(&root.join(f)).expect("valid stage"))
+                .collect();
+            let free: Vec<&str> = specs
+                .iter()
+                .flat_map(|s| s.free.iter().map(|f| f.key.as_str()))
+                .collect();
+            let a = toml::Value::try_from(&calibrated.spec).expect("serializes");
+            let b = toml::Value::try_from(&estimates.spec).expect("serializes");
+            let mut changed = Vec::new();
+            diff_keys("", &a, &b, &mut changed);
+            changed.retain(|k| k != "name" && k != "description");
+            changed.sort();
+            let mut expected: Vec<String> = free.iter().map(|k| k.to_string()).collect();
+            expected.sort();
+            assert_eq!(
+                changed, expected,
+                "{vehicle}: keys that differ from the estimates"
+            );
+            for (spec, file) in specs.iter().zip(stages) {
+                let c = calibrate_vehicle(spec, &calibrated, &|_| {}).expect("evaluates");
+                assert!(
+                    c.cost_start < 1e-8,
+                    "{vehicle}, stage {file}: cost {} at the committed values",
+                    c.cost_start
+                );
+            }
+        }
+    }
+
+    /// Dotted paths of the leaves where two TOML values differ.
+    fn diff_keys(prefix: &str, a: &toml::Value, b: &toml::Value, out: &mut Vec<String>) {
+        match (a, b) {
+            (toml::Value::Table(x), toml::Value::Table(y)) => {
+                let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+                for k in keys {
+                    let path = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    match (x.get(k), y.get(k)) {
+                        (Some(u), Some(v)) => diff_keys(&path, u, v, out),
+                        _ => out.push(path),
+                    }
+                }
+            }
+            _ if a != b => out.push(prefix.to_string()),
+            _ => {}
+        }
+    }
+
+    /// The female is the calibrated male scaled, as her file says: inertia by
+    /// (m_f / m_m) (R_f / R_m)^2 and the hinge height by R_f / R_m, to the 5 digits written
+    /// (rounding to 5 digits moves a value by at most 5e-5 of itself; 1e-4 leaves room for
+    /// the scale factor's own rounding in the file's comments).
+    #[test]
+    fn the_female_is_the_calibrated_male_scaled() {
+        let m = Vehicle::load("drosophila-male").expect("embedded").spec;
+        let f = Vehicle::load("drosophila-female").expect("embedded").spec;
+        let length = f.wing.length_m / m.wing.length_m;
+        let inertia = f.body.mass_kg / m.body.mass_kg * length * length;
+        let close = |a: f64, b: f64| ((a - b) / b).abs() < 1e-4;
+        assert!(close(
+            f.body.inertia_yy_kg_m2,
+            m.body.inertia_yy_kg_m2 * inertia
+        ));
+        assert!(close(
+            f.body.inertia_xx_kg_m2,
+            m.body.inertia_xx_kg_m2 * inertia
+        ));
+        assert!(close(
+            f.body.inertia_zz_kg_m2,
+            m.body.inertia_zz_kg_m2 * inertia
+        ));
+        assert!(close(f.hinge.dz_m, m.hinge.dz_m * length));
+        assert_eq!(
+            f.haltere.roll_rate_to_differential_amplitude,
+            m.haltere.roll_rate_to_differential_amplitude
+        );
+    }
+
     fn male_text() -> String {
         haltere_flight::vehicle::EMBEDDED
             .iter()
-            .find(|(n, _)| *n == "drosophila-male")
+            .find(|(n, _)| *n == "drosophila-male-estimates")
             .map(|(_, t)| t.to_string())
             .unwrap_or_default()
     }

@@ -15,7 +15,8 @@ use crate::output::{out, outln};
 /// Arguments of `haltere forces`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Embedded vehicle name (drosophila-male, drosophila-female, calliphora) or a TOML path.
+    /// Embedded vehicle name (drosophila-male, drosophila-female, calliphora, calibrated; add
+    /// `-estimates` for the uncalibrated files) or a TOML path.
     #[arg(long)]
     vehicle: String,
     /// Blade elements per wing.

@@ -2,7 +2,8 @@
 //! TOML files whose every value carries its source in a comment.
 //!
 //! Three vehicles are embedded in the binary (`drosophila-male`, `drosophila-female`,
-//! `calliphora`); any other file can be given by path.
+//! `calliphora`), calibrated, beside the uncalibrated estimates they started from
+//! (`drosophila-male-estimates` and so on); any other file can be given by path.
 
 use std::path::Path;
 
@@ -18,8 +19,11 @@ mod validate;
 pub use planform::*;
 pub use spec::*;
 
-/// The embedded vehicle files, by name.
-pub const EMBEDDED: [(&str, &str); 3] = [
+/// The embedded vehicle files, by name: the three calibrated vehicles (their values fitted
+/// by `haltere calibrate` where the dissertation leaves them unstated; see each file's
+/// header and the repository's `calibrations/`), and the uncalibrated estimates they started
+/// from, under `<name>-estimates`, for side-by-side comparison.
+pub const EMBEDDED: [(&str, &str); 6] = [
     (
         "drosophila-male",
         include_str!("../../../../vehicles/drosophila-male.toml"),
@@ -31,6 +35,18 @@ pub const EMBEDDED: [(&str, &str); 3] = [
     (
         "calliphora",
         include_str!("../../../../vehicles/calliphora.toml"),
+    ),
+    (
+        "drosophila-male-estimates",
+        include_str!("../../../../vehicles/drosophila-male-estimates.toml"),
+    ),
+    (
+        "drosophila-female-estimates",
+        include_str!("../../../../vehicles/drosophila-female-estimates.toml"),
+    ),
+    (
+        "calliphora-estimates",
+        include_str!("../../../../vehicles/calliphora-estimates.toml"),
     ),
 ];
 

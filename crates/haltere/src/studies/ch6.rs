@@ -133,9 +133,12 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let favg = Averager::new(&female, settings(p))?;
     let ft = trim(&favg, &TrimRequest::for_vehicle(&female, 0.0))?;
     let (flat, _) = linearize(&favg, &ft, StateSet::Lateral)?;
-    let flat = crate::studies::convention::dissertation_convention(
-        flat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
-    )?;
+    // Table 6.1 is identified with the halteres on, as Table 4.2 (see ch4).
+    let flat =
+        crate::studies::convention::dissertation_convention(crate::derivatives::haltere_on(
+            &female,
+            &flat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
+        )?)?;
     let fsec = "hover_lateral_female";
     crate::studies::lateral::compare_lateral(
         doc,
@@ -151,18 +154,18 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let ours = flat.poles()?;
     r.compare_poles(
         PoleComparison::new(
-            "poles/female_ours_bare_vs_published",
+            "poles/female_ours_haltere_on_vs_published",
             "Fig 6.4",
             &ours,
             &fpoles,
             crate::studies::common::POLE_REL,
             crate::studies::common::POLE_BASIS,
         )
-        .because("ours is the bare airframe; the published female model is identified with the halteres on"),
+        .because("ours is closed with the vehicle's static haltere roll and yaw loops (eq 6.3); the published female model is identified with the halteres on"),
     );
     r.figure(
         "female-poles",
-        "Fig 6.4 style: lateral poles of the female and male (published) and of our female bare airframe.",
+        "Fig 6.4 style: lateral poles of the female and male (published) and of our female with the static haltere loops.",
         pole_map(
             "Female against male lateral poles",
             vec![

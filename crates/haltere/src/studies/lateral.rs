@@ -60,8 +60,8 @@ pub fn compare_lateral(
                 Tolerance::cramer_rao(cr),
             )
             .because(
-                "quasi-steady stroke-averaged bare-airframe derivative against one identified with \
-                 the haltere loop closed",
+                "quasi-steady stroke-averaged derivative, closed with the vehicle's static haltere \
+                 roll and yaw loops (eq 6.3), against one identified with the haltere loop closed",
             ),
         );
     }

@@ -118,9 +118,10 @@ fn ch3_published_matrix_gives_the_printed_poles_and_every_table_entry_is_compare
             "figure {f} missing"
         );
     }
-    // Roles: the closed forms whose published values set dz and Phi0 are calibration
-    // targets; the published model through our margin code is a reference check.
-    assert_eq!(role_of(&r, "analytic/M_beta"), Role::CalibrationTarget);
+    // Roles: the closed form whose published value sets Phi0 is a calibration target; M_beta,
+    // whose published value no longer sets dz (Table 5.1 does), is held out; the published
+    // model through our margin code is a reference check.
+    assert_eq!(role_of(&r, "analytic/M_beta"), Role::Computed);
     assert_eq!(role_of(&r, "analytic/Z_Phi"), Role::CalibrationTarget);
     assert_eq!(role_of(&r, "analytic/Z_f"), Role::Computed);
     assert_eq!(role_of(&r, "haltere_on/Mq"), Role::Computed);

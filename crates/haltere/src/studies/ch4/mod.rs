@@ -25,9 +25,12 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let avg = Averager::new(&v, settings(p))?;
     let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0))?;
     let (lat, _) = linearize(&avg, &t, StateSet::Lateral)?;
-    let lat = crate::studies::convention::dissertation_convention(
-        lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
-    )?;
+    // Table 4.2 is identified with the halteres on: our model gets the vehicle's static roll
+    // and yaw loops (eq 6.3, u = -K x) before it is compared.
+    let lat = crate::studies::convention::dissertation_convention(crate::derivatives::haltere_on(
+        &v,
+        &lat.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
+    )?)?;
     r.notes
         .push(crate::studies::convention::BETA_CONVENTION.into());
     let sec = "hover_lateral_haltere_on";
@@ -88,7 +91,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let ours = lat.poles()?;
     r.compare_poles(
         PoleComparison::new(
-            "poles/ours_bare_vs_published",
+            "poles/ours_haltere_on_vs_published",
             "eq 4.16",
             &ours,
             &printed,
@@ -96,19 +99,19 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             crate::studies::common::POLE_BASIS,
         )
         .because(
-            "ours is the bare airframe without the haltere roll and yaw loops; the published model \
-             is identified with the halteres on",
+            "ours is the linearized airframe closed with the vehicle's static haltere roll and \
+             yaw loops (eq 6.3); the published model is identified with the halteres on",
         ),
     );
     r.figure(
         "poles",
-        "Fig 4.8-4.9 style: lateral poles of the published models and of our bare-airframe model.",
+        "Fig 4.8-4.9 style: lateral poles of the published models and of our model with the static haltere loops.",
         pole_map(
             "Hover lateral-directional poles",
             vec![
                 pole_series("published, eq 4.16", &printed, Mark::Cross),
                 pole_series("published coupled (eq 4.15)", &coupled, Mark::Circle),
-                pole_series("ours, bare airframe", &ours, Mark::Cross),
+                pole_series("ours, haltere loops closed", &ours, Mark::Cross),
             ],
         )?,
     );
