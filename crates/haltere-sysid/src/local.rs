@@ -54,6 +54,16 @@
 //! coherence), so such bins fall under the threshold and weigh little in the fit. The
 //! multiple coherence is `1 - sigma_o^2 / mean_r |Y_o(k+r)|^2`.
 //!
+//! The relative error `eps` divides the response's standard deviation by the RMS of `|G|`
+//! over the `+-n` neighbouring bins, not by the bin's own `|G|`. With its own, a bin whose
+//! noise had inflated `|G|` got a smaller `eps`, so a higher coherence: it was the one
+//! chosen at the edge of the coherent band and weighted up, and the fitted magnitudes there
+//! were biased up. Measured on the hold sweep with 1 % output noise (20 seeds): the last
+//! point selected below each response's top edge was `+0.6` to `+2.9 eps` high, and the
+//! fit's mean errors were 0.5-1.0 Cramer-Rao bounds (Xu -1.1 %, Md +0.8 %); with the
+//! neighbourhood's RMS, whose noise is that of `2n + 1` estimates, under 0.2 bounds
+//! (`tests/hold_sweep.rs`).
+//!
 //! The small least-squares problems are solved by nalgebra's SVD of the column-scaled
 //! regressor (a general algorithm from a well-kept crate); only the regressors are
 //! written here.
@@ -348,9 +358,10 @@ pub fn responses(
                 let idx = (o * q + i) * nf + j;
                 let g = fit.g[i];
                 out.h[idx] = g;
+                let g_mag = smoothed_magnitude(&fits, o, i, j, nf, half);
                 // Random error of |H| and of its phase: half the complex variance each.
-                let eps = if g.norm() > 0.0 {
-                    (sigma2 * fit.var_unit[i] / 2.0).sqrt() / g.norm()
+                let eps = if g_mag > 0.0 {
+                    (sigma2 * fit.var_unit[i] / 2.0).sqrt() / g_mag
                 } else {
                     f64::INFINITY
                 };
@@ -361,6 +372,27 @@ pub fn responses(
         }
     }
     Ok(out)
+}
+
+/// The RMS magnitude of the response of output `o` to input `i` over band bins `j - half ..=
+/// j + half`.
+fn smoothed_magnitude(
+    fits: &[Option<LocalFit>],
+    o: usize,
+    i: usize,
+    j: usize,
+    nf: usize,
+    half: usize,
+) -> f64 {
+    let (a, b) = (j.saturating_sub(half), (j + half).min(nf - 1));
+    let v: Vec<f64> = (a..=b)
+        .filter_map(|l| fits[o * nf + l].as_ref().map(|f| f.g[i].norm_sqr()))
+        .collect();
+    if v.is_empty() {
+        0.0
+    } else {
+        (v.iter().sum::<f64>() / v.len() as f64).sqrt()
+    }
 }
 
 /// Each bin's noise variance pooled with its `+-half` neighbours' (see [`responses`]).

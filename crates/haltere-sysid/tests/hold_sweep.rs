@@ -304,18 +304,26 @@ fn noisy_record(fx: &serde_json::Value, seed: u64) -> Record {
 /// 20 errors has a sampling deviation of `ratio / sqrt(20)`, 0.22 bounds at ratio 1, so a
 /// mean error over one bound is a bias, not bad luck.
 ///
-/// Not yet met, so ignored: measured on seeds 1-20, mean errors Xu -1.1 %, Mu +0.6 %,
-/// Mq +1.1 %, Xd +2.9 %, Md +0.8 % (0.5-1.0 bounds, Md's 1.02), scatter/bound 0.61-1.11,
-/// with a sampling deviation of 0.22 bounds, so a bias. It is not the estimator's linearisation:
-/// the output-error form of the same local model (Gauss-Newton from the linear solution)
-/// measured no better (Xu -2.2 %, Mu +1.1 bounds). Fitting the same points with every
-/// coherence set to 1 made it worse (Xu -3.2 %), which points to the noisiest points,
-/// where the CIFER cost's log magnitude is biased: averaged over a circle `|z| = rho` of
-/// relative errors, `ln|1 + z|` is 0 for `rho < 1` and `ln rho` beyond (the mean value
-/// property of the harmonic `ln|1 + z|`), so points whose random error reaches order one
-/// pull the gains up.
+/// Measured on seeds 1-20 (and on 1-100, in parentheses): mean errors Xu +0.40 %
+/// (+0.07 %), Mu -0.11 % (+0.04 %), Mq -0.16 % (+0.10 %), Xd +0.24 % (-0.48 %), Md -0.12 %
+/// (+0.06 %), at most 0.23 (0.11) bounds; scatter/bound 1.19-1.26 (1.07-1.14).
+///
+/// Both also lie inside the issue's [0.7, 1.4].
+///
+/// It was 0.5-1.0 bounds (Xu -1.1 %, Mq +1.1 %, Xd +2.9 %, Md +0.8 %, Md's 1.02 bounds)
+/// while the local estimator's relative error, and so its coherence, divided by each bin's
+/// own `|G|`: the points chosen at the top of each coherent band were those whose noise
+/// had made `|G|` large (see [`haltere_sysid::local`]). Measured then with the degree-1
+/// model: with the points and weights taken from the clean record and only `H` from the
+/// noisy one, the mean errors were under 0.12 bounds; with the noisy record's points and
+/// weights, 0.6-1.1 bounds; so the selection, not the estimates, carried the bias.
+/// Fitting every bin of the band (no selection) with the default degree 2 still leaves Mu
+/// and Mq 4 bounds off (bounds 0.15 % and 0.31 %, five times smaller than those of the 20
+/// points): the degree-2 rational model's own noise bias, a phase lead of 0.4-1.3 standard
+/// deviations on average over 1.4-2.5 Hz (40 seeds); the degree-1 model, with one
+/// denominator coefficient fewer to fit to the noise, measured under 0.1 there and under
+/// 0.5 bounds on every parameter fitted over every bin.
 #[test]
-#[ignore = "open: a noise bias of 0.5-1.0 bounds remains (see the doc comment)"]
 fn local_rational_bounds_match_the_scatter_with_noise() {
     let fx = fixture();
     let t = truth(&fx);
