@@ -226,6 +226,11 @@ pub struct FitResult {
     pub costs: Vec<TfCost>,
     /// Average cost over the transfer functions.
     pub average_cost: f64,
+    /// The parameters' covariance, in parameter order, whose diagonal's square roots are
+    /// the bounds [`Parameter::cr_sd`] (the sandwich form described in the module docs);
+    /// `None` when the information matrix is singular. For the bounds of quantities derived
+    /// from several parameters (the frequency and damping of a fitted denominator, say).
+    pub covariance: Option<DMatrix<f64>>,
     /// Optimizer evaluations.
     pub evaluations: usize,
 }
@@ -539,6 +544,7 @@ fn summarise(
         costs,
         average_cost,
         evaluations,
+        covariance: cov,
     })
 }
 

@@ -8,6 +8,12 @@
 //! outputs are matched to them by name: an accelerometer `a_z = Z_w w + Z_q q + Z_d d` is
 //! the row `["Zw", "Zq"]` of `C` with `["Zd"]` in `D`, tied to the same symbols in `A` and
 //! `B`. Rows of outputs that are not measured are checked for shape only.
+//!
+//! In place of `[model]`, a `[transfer_function]` table (numerator and denominator orders,
+//! an optional equivalent time delay) fits a low-order equivalent system of one input to one
+//! output, as handling-qualities practice does (MIL-STD-1797A, sec 4.2.1.2 and appendix
+//! A; Tischler and Remple 2012, ch 11), in the canonical form of
+//! [`Structure::transfer_function`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -529,7 +535,10 @@ impl Structure {
     /// on its +-180 deg branch cut and the optimizer can run away.
     ///
     /// # Errors
-    /// [`SysidError::Structure`] when `den_order` is 0 or `num_order >= den_order`.
+    /// [`SysidError::Structure`] naming `transfer_function.denominator` when `den_order` is
+    /// 0, and `transfer_function.numerator` when `num_order >= den_order` (a numerator of
+    /// the denominator's order has a feed-through, which this strictly proper form cannot
+    /// hold; use a state-space structure with `D`).
     pub fn transfer_function(
         num_order: usize,
         den_order: usize,
@@ -538,11 +547,20 @@ impl Structure {
         output: &str,
     ) -> Result<Self, SysidError> {
         let n = den_order;
-        if n == 0 || num_order >= n {
+        if n == 0 {
             return Err(SysidError::Structure {
-                field: "transfer_function".into(),
+                field: "transfer_function.denominator".into(),
+                message: "0 is outside the allowed range: the denominator order is at least 1"
+                    .into(),
+            });
+        }
+        if num_order >= n {
+            return Err(SysidError::Structure {
+                field: "transfer_function.numerator".into(),
                 message: format!(
-                    "numerator order {num_order}, denominator order {den_order}: need 0 <= num < den"
+                    "{num_order} is outside the allowed range 0 ..= {} (below the denominator \
+                     order {den_order}: the form is strictly proper)",
+                    n - 1
                 ),
             });
         }
@@ -674,6 +692,64 @@ pub struct ResponsesSection {
     pub half_width: Option<usize>,
 }
 
+/// The `[transfer_function]` table, in place of `[model]`: a transfer function of one input
+/// to one output, `(b_1 s^(n-1) + ... + b_n) / (s^n + a_1 s^(n-1) + ... + a_n) e^(-s tau)`
+/// ([`Structure::transfer_function`]), fitted with the same cost, bounds and
+/// insensitivities as any structure. Its parameters are `a1 ..= a<n>`, the numerator's
+/// `b<n - m> ..= b<n>` for numerator order `m`, and `tau` with `delay = true`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransferFunctionSection {
+    /// Numerator order `m`, `0 ..= denominator - 1`.
+    pub numerator: usize,
+    /// Denominator order `n`, at least 1.
+    pub denominator: usize,
+    /// Fit an equivalent time delay `tau` (default false).
+    #[serde(default)]
+    pub delay: bool,
+    /// Starting values by parameter name (default 1 for every coefficient, 0 for `tau`).
+    #[serde(default)]
+    pub start: BTreeMap<String, f64>,
+}
+
+impl TransferFunctionSection {
+    /// The structure for `input` and `output`, with the starting values of `start`.
+    ///
+    /// # Errors
+    /// [`SysidError::Structure`] naming `transfer_function.numerator` or `.denominator` for
+    /// bad orders, and `transfer_function.start.<name>` for a name that is not a parameter
+    /// or a value that is not finite.
+    pub fn structure(&self, input: &str, output: &str) -> Result<Structure, SysidError> {
+        let mut s = Structure::transfer_function(
+            self.numerator,
+            self.denominator,
+            self.delay,
+            input,
+            output,
+        )?;
+        for (name, &v) in &self.start {
+            let field = format!("transfer_function.start.{name}");
+            let Some(k) = s.params.iter().position(|p| p == name) else {
+                return Err(SysidError::Structure {
+                    field,
+                    message: format!(
+                        "is not a parameter of this transfer function; parameters are {:?}",
+                        s.params
+                    ),
+                });
+            };
+            if !v.is_finite() {
+                return Err(SysidError::Structure {
+                    field,
+                    message: format!("{v} is not a finite starting value"),
+                });
+            }
+            s.start[k] = v;
+        }
+        Ok(s)
+    }
+}
+
 /// The `[model]` table.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -726,8 +802,12 @@ pub struct StructureFile {
     /// Response estimator.
     #[serde(default)]
     pub responses: Option<ResponsesSection>,
-    /// The model structure.
-    pub model: ModelSection,
+    /// The model structure (or `transfer_function`).
+    #[serde(default)]
+    pub model: Option<ModelSection>,
+    /// A transfer-function structure (or `model`).
+    #[serde(default)]
+    pub transfer_function: Option<TransferFunctionSection>,
 }
 
 impl StructureFile {
@@ -824,7 +904,43 @@ impl StructureFile {
                 ),
             });
         }
-        let mut sorted_model = f.model.inputs.clone();
+        let model = match (&f.model, &f.transfer_function) {
+            (Some(m), None) => m,
+            (None, Some(tf)) => {
+                for (field, names) in [
+                    ("data.inputs", &f.data.inputs),
+                    ("data.outputs", &f.data.outputs),
+                ] {
+                    if names.len() != 1 {
+                        return Err(SysidError::Structure {
+                            field: field.into(),
+                            message: format!(
+                                "has {} names {names:?}; a transfer function relates exactly one \
+                                 input to one output",
+                                names.len()
+                            ),
+                        });
+                    }
+                }
+                let s = tf.structure(&f.data.inputs[0], &f.data.outputs[0])?;
+                f.estimator(1)?;
+                return Ok((f, s));
+            }
+            (m, _) => {
+                return Err(SysidError::Structure {
+                    field: if m.is_some() {
+                        "transfer_function"
+                    } else {
+                        "model"
+                    }
+                    .into(),
+                    message: "give exactly one of [model] (a state-space structure) and \
+                              [transfer_function]"
+                        .into(),
+                });
+            }
+        };
+        let mut sorted_model = model.inputs.clone();
         let mut sorted_data = f.data.inputs.clone();
         sorted_model.sort();
         sorted_data.sort();
@@ -833,27 +949,27 @@ impl StructureFile {
                 field: "model.inputs".into(),
                 message: format!(
                     "{:?} must be the data inputs {:?}",
-                    f.model.inputs, f.data.inputs
+                    model.inputs, f.data.inputs
                 ),
             });
         }
-        f.estimator(f.model.inputs.len())?;
-        let start_model = match &f.model.start_model {
+        f.estimator(model.inputs.len())?;
+        let start_model = match &model.start_model {
             Some(p) => Some(read_model(p)?),
             None => None,
         };
         let s = Structure::from_raw(RawStructure {
-            states: f.model.states.clone(),
-            inputs: f.model.inputs.clone(),
+            states: model.states.clone(),
+            inputs: model.inputs.clone(),
             outputs: f.data.outputs.clone(),
-            a: f.model.a.clone(),
-            b: f.model.b.clone(),
-            model_outputs: f.model.outputs.clone(),
-            c: f.model.c.clone(),
-            d: f.model.d.clone(),
-            delays: f.model.delays.clone(),
-            start: f.model.start.clone(),
-            start_model: start_model.clone(),
+            a: model.a.clone(),
+            b: model.b.clone(),
+            model_outputs: model.outputs.clone(),
+            c: model.c.clone(),
+            d: model.d.clone(),
+            delays: model.delays.clone(),
+            start: model.start.clone(),
+            start_model,
         })?;
         Ok((f, s))
     }
@@ -947,6 +1063,34 @@ start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
         assert!((t - want).norm() < 1e-12 * want.norm());
         assert_eq!(s.delays_s(&theta), [0.01]);
         assert!(Structure::transfer_function(2, 2, false, "u", "y").is_err());
+    }
+
+    /// A second-order transfer function with a delay, in place of `[model]`.
+    const TF: &str = r#"
+[data]
+time = "t_s"
+inputs = ["d_lon"]
+outputs = ["q"]
+[band]
+min_hz = 0.1
+max_hz = 10.0
+[transfer_function]
+numerator = 1
+denominator = 2
+delay = true
+start = { a1 = 6.0, a2 = 36.0, b2 = 50.0, tau = 0.02 }
+"#;
+
+    #[test]
+    fn transfer_function_table_parses() {
+        let (_, s) = StructureFile::parse(TF, Path::new(".")).expect("valid");
+        assert_eq!(s.params, ["a1", "a2", "b1", "b2", "tau"]);
+        assert_eq!(s.start, [6.0, 36.0, 1.0, 50.0, 0.02]);
+        assert_eq!(
+            (s.inputs.as_slice(), s.outputs.as_slice()),
+            (&["d_lon".to_string()][..], &["q".to_string()][..])
+        );
+        assert_eq!(s.delays_s(&s.start), [0.02]);
     }
 
     /// An accelerometer `a_x = Xu u - g theta + Xd d` beside the pitch rate: `C` and `D` tied
@@ -1074,6 +1218,29 @@ start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
                 ),
                 "data.outputs",
             ),
+            (TF.replace("numerator = 1", "numerator = 2"), "transfer_function.numerator"),
+            (
+                TF.replace("numerator = 1", "numerator = 0")
+                    .replace("denominator = 2", "denominator = 0"),
+                "transfer_function.denominator",
+            ),
+            (
+                TF.replace("tau = 0.02", "c1 = 0.02"),
+                "transfer_function.start.c1",
+            ),
+            (
+                TF.replace("tau = 0.02", "tau = nan"),
+                "transfer_function.start.tau",
+            ),
+            (
+                TF.replace(r#"outputs = ["q"]"#, r#"outputs = ["q", "theta"]"#),
+                "data.outputs",
+            ),
+            (
+                TF.replace("[transfer_function]", "[model]\nstates = [\"q\"]\ninputs = [\"d_lon\"]\nA = [[-1.0]]\nB = [[1.0]]\n[transfer_function]"),
+                "transfer_function",
+            ),
+            (EXAMPLE[..EXAMPLE.find("[model]").expect("model")].to_string(), "model"),
         ];
         for (text, field) in cases {
             match StructureFile::parse(&text, Path::new(".")) {

@@ -175,6 +175,18 @@ pub const OVERSAMPLE: usize = 4;
 /// response is `H(jw) sinc^2(f / fs)`, a 2.8 % droop at 14 Hz sampled at 150 Hz that
 /// biased the identified derivatives by about 1 %.
 pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> Record {
+    sweep_record_delayed(truth, outputs, plan, &[])
+}
+
+/// [`sweep_record`] with each input delayed by `delays_s` (one per input, or empty) before
+/// it enters the model; the recorded inputs are the undelayed ones. A delay that is a
+/// whole number of simulation steps (`1 / (OVERSAMPLE fs_hz)`) is exact.
+pub fn sweep_record_delayed(
+    truth: &StateSpace,
+    outputs: &[&str],
+    plan: &SweepPlan,
+    delays_s: &[f64],
+) -> Record {
     let m = truth.n_inputs();
     let SweepPlan {
         ref amplitudes,
@@ -205,7 +217,7 @@ pub fn sweep_record(truth: &StateSpace, outputs: &[&str], plan: &SweepPlan) -> R
         }
     }
     let dt_s = 1.0 / (fs_hz * OVERSAMPLE as f64);
-    let y = simulate(truth, &inputs, dt_s, Hold::Linear, &[]).expect("simulation");
+    let y = simulate(truth, &inputs, dt_s, Hold::Linear, delays_s).expect("simulation");
     let down = |x: &[f64]| decimate(x, OVERSAMPLE).expect("factor is positive");
     let inputs: Vec<Vec<f64>> = inputs.iter().map(|u| down(u)).collect();
     let y: Vec<Vec<f64>> = y.iter().map(|v| down(v)).collect();
