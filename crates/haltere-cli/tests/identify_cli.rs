@@ -229,3 +229,70 @@ fn verification_separates_right_and_wrong_models() {
     let wrong = run(3.0 * ZW, "wrong.csv");
     assert!(wrong.contains("Theil coefficient past 0.3"), "{wrong}");
 }
+
+/// The heave record fitted as a transfer function chosen in the structure file,
+/// `w/Phi = b1 / (s + a1)`: `a1 = -Z_w` and `b1 = Z_Phi` within 3 of their bounds (the gain
+/// starts with its sign from the data: the low-frequency phase is near 180 deg), and equal
+/// to the state-space structure's `-Zw` and `Z_Phi` on the same record to the optimizer's
+/// convergence (1e-6 relative asked; both stop where the relative step is under 1e-8 or
+/// so). Orders the form cannot hold are refused with the field and its range.
+#[test]
+fn identifies_heave_as_a_transfer_function() {
+    let dir = tmp("tf");
+    let data = write_record(&dir);
+    let model_table = &STRUCTURE[STRUCTURE.find("[model]").expect("model")..];
+    let text = STRUCTURE.replace(
+        model_table,
+        "[transfer_function]\nnumerator = 0\ndenominator = 1\nstart = { a1 = 2.0, b1 = -8.0 }\n",
+    );
+    let structure = dir.join("tf.toml");
+    std::fs::write(&structure, &text).expect("write");
+    let out = identify(&data, &structure)
+        .arg("--json")
+        .output()
+        .expect("run haltere");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON output");
+    for (name, truth) in [("a1", -ZW), ("b1", ZPHI)] {
+        let p = &v["parameters"][name];
+        let value = p["value"].as_f64().expect("value");
+        let sd = p["cr_percent"].as_f64().expect("cr") / 100.0 * value.abs();
+        assert!(
+            (value - truth).abs() < 3.0 * sd,
+            "{name}: {value} vs {truth} (sd {sd})"
+        );
+    }
+    assert!(v["cost"]["w/Phi"].as_f64().expect("J") < 25.0);
+    let ss_structure = dir.join("ss.toml");
+    std::fs::write(&ss_structure, STRUCTURE).expect("write");
+    let ss = identify(&data, &ss_structure)
+        .arg("--json")
+        .output()
+        .expect("run haltere");
+    let ss: serde_json::Value = serde_json::from_slice(&ss.stdout).expect("JSON output");
+    for (tf, state_space, sign) in [("a1", "Zw", -1.0), ("b1", "Z_Phi", 1.0)] {
+        let a = v["parameters"][tf]["value"].as_f64().expect("value");
+        let b = sign
+            * ss["parameters"][state_space]["value"]
+                .as_f64()
+                .expect("value");
+        assert!(
+            (a - b).abs() <= 1e-6 * b.abs(),
+            "{tf} {a} vs {state_space} {b}"
+        );
+    }
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, text.replace("numerator = 0", "numerator = 1")).expect("write");
+    let out = identify(&data, &bad).output().expect("run haltere");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("transfer_function.numerator")
+            && err.contains("0 ..= 0"),
+        "{err}"
+    );
+}
