@@ -524,6 +524,12 @@ impl Structure {
     }
 }
 
+/// The highest denominator order of [`Structure::transfer_function`]. Low-order equivalent
+/// systems have orders up to 4 or so; past 20 the coefficients of `s^n + a_1 s^(n-1) + ...`
+/// span too many decades to fit, and the bound keeps a short structure file from asking for
+/// an `n x n` matrix of any size.
+pub const MAX_TRANSFER_FUNCTION_ORDER: usize = 20;
+
 impl Structure {
     /// A transfer-function fit as a structure: `y/u = (b_1 s^(n-1) + ... + b_n) /
     /// (s^n + a_1 s^(n-1) + ... + a_n) e^(-s tau)` in observable canonical form
@@ -536,7 +542,7 @@ impl Structure {
     ///
     /// # Errors
     /// [`SysidError::Structure`] naming `transfer_function.denominator` when `den_order` is
-    /// 0, and `transfer_function.numerator` when `num_order >= den_order` (a numerator of
+    /// outside `1 ..=` [`MAX_TRANSFER_FUNCTION_ORDER`], and `transfer_function.numerator` when `num_order >= den_order` (a numerator of
     /// the denominator's order has a feed-through, which this strictly proper form cannot
     /// hold; use a state-space structure with `D`).
     pub fn transfer_function(
@@ -547,11 +553,12 @@ impl Structure {
         output: &str,
     ) -> Result<Self, SysidError> {
         let n = den_order;
-        if n == 0 {
+        if !(1..=MAX_TRANSFER_FUNCTION_ORDER).contains(&n) {
             return Err(SysidError::Structure {
                 field: "transfer_function.denominator".into(),
-                message: "0 is outside the allowed range: the denominator order is at least 1"
-                    .into(),
+                message: format!(
+                    "{n} is outside the allowed range 1 ..= {MAX_TRANSFER_FUNCTION_ORDER}"
+                ),
             });
         }
         if num_order >= n {
@@ -702,7 +709,7 @@ pub struct ResponsesSection {
 pub struct TransferFunctionSection {
     /// Numerator order `m`, `0 ..= denominator - 1`.
     pub numerator: usize,
-    /// Denominator order `n`, at least 1.
+    /// Denominator order `n`, `1 ..=` [`MAX_TRANSFER_FUNCTION_ORDER`].
     pub denominator: usize,
     /// Fit an equivalent time delay `tau` (default false).
     #[serde(default)]

@@ -134,6 +134,8 @@ fn bad_orders_are_refused() {
         (2, 2, "transfer_function.numerator"),
         (3, 2, "transfer_function.numerator"),
         (0, 0, "transfer_function.denominator"),
+        (0, 21, "transfer_function.denominator"),
+        (0, 1_000_000_000, "transfer_function.denominator"),
     ] {
         let text = file("")
             .replace("numerator = 0", &format!("numerator = {num}"))
