@@ -261,12 +261,13 @@ fn free_fall_matches_the_closed_form() {
 }
 
 /// Torque-free rotation of the axisymmetric Drosophila body (I_xx = I_yy in S, the symmetry
-/// axis along z_S): r stays constant and (p, q) rotates at Omega = (I_zz - I_xx) / I_xx r
+/// axis along z_S; the uncalibrated male file, whose pitch inertia was taken equal to the roll
+/// inertia): r stays constant and (p, q) rotates at Omega = (I_zz - I_xx) / I_xx r
 /// (Goldstein 1980, sec 5.6). RK4's global error at Omega h = 5e-3 is ~(Omega h)^4 ~ 1e-9 of
 /// the rates; rotational energy and |H| are conserved to the same order.
 #[test]
 fn torque_free_precession_matches_the_closed_form() {
-    let v = Vehicle::load("drosophila-male").unwrap();
+    let v = Vehicle::load("drosophila-male-estimates").unwrap();
     let i = v.inertia_s;
     assert!((i[(0, 0)] - i[(1, 1)]).abs() < 1e-12 * i[(0, 0)] && i[(0, 2)].abs() < 1e-25);
     let (_, t) = trimmed(&v, AeroOptions::default());
@@ -338,8 +339,9 @@ fn phi_step_matches_the_linear_heave_model() {
         worst < tol,
         "worst relative error {worst} (tolerance {tol})"
     );
-    // the record keeps the sweep and the summed command on the excited channel
-    assert_eq!(resp.channels, vec![Input::Phi, Input::PhiOff]);
+    // the record keeps the sweep and the summed command on the excited channel and on the
+    // haltere loops' channels (pitch rate to stroke offset, roll rate to differential amplitude)
+    assert_eq!(resp.channels, vec![Input::Phi, Input::PhiOff, Input::PhiD]);
     let s = &resp.strokes[3];
     assert_eq!(s.sweep.get(Input::Phi), dphi);
     assert_eq!(s.command.get(Input::Phi), dphi);

@@ -1163,46 +1163,39 @@ sigma_percent = 5.0
     #[test]
     fn embedded_vehicles_are_their_estimates_calibrated() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calibrations");
-        for (vehicle, stages) in [
-            (
-                "drosophila-male",
-                &[
-                    "drosophila-male-1-table-5-1.toml",
-                    "drosophila-male-2-lateral.toml",
-                ][..],
-            ),
-            ("calliphora", &["calliphora.toml"][..]),
-        ] {
-            let calibrated = Vehicle::load(vehicle).expect("embedded");
-            let estimates = Vehicle::load(&format!("{vehicle}-estimates")).expect("embedded");
-            let specs: Vec<Spec> = stages
-                .iter()
-                .map(|f| Spec::load(&root.join(f)).expect("valid stage"))
-                .collect();
-            let free: Vec<&str> = specs
-                .iter()
-                .flat_map(|s| s.free.iter().map(|f| f.key.as_str()))
-                .collect();
-            let a = toml::Value::try_from(&calibrated.spec).expect("serializes");
-            let b = toml::Value::try_from(&estimates.spec).expect("serializes");
-            let mut changed = Vec::new();
-            diff_keys("", &a, &b, &mut changed);
-            changed.retain(|k| k != "name" && k != "description");
-            changed.sort();
-            let mut expected: Vec<String> = free.iter().map(|k| k.to_string()).collect();
-            expected.sort();
-            assert_eq!(
-                changed, expected,
-                "{vehicle}: keys that differ from the estimates"
+        let vehicle = "drosophila-male";
+        let stages = [
+            "drosophila-male-1-table-5-1.toml",
+            "drosophila-male-2-lateral.toml",
+        ];
+        let calibrated = Vehicle::load(vehicle).expect("embedded");
+        let estimates = Vehicle::load(&format!("{vehicle}-estimates")).expect("embedded");
+        let specs: Vec<Spec> = stages
+            .iter()
+            .map(|f| Spec::load(&root.join(f)).expect("valid stage"))
+            .collect();
+        let a = toml::Value::try_from(&calibrated.spec).expect("serializes");
+        let b = toml::Value::try_from(&estimates.spec).expect("serializes");
+        let mut changed = Vec::new();
+        diff_keys("", &a, &b, &mut changed);
+        changed.retain(|k| k != "name" && k != "description");
+        changed.sort();
+        let mut expected: Vec<String> = specs
+            .iter()
+            .flat_map(|s| s.free.iter().map(|f| f.key.clone()))
+            .collect();
+        expected.sort();
+        assert_eq!(
+            changed, expected,
+            "{vehicle}: keys that differ from the estimates"
+        );
+        for (spec, file) in specs.iter().zip(stages) {
+            let c = calibrate_vehicle(spec, &calibrated, &|_| {}).expect("evaluates");
+            assert!(
+                c.cost_start < 1e-8,
+                "{vehicle}, stage {file}: cost {} at the committed values",
+                c.cost_start
             );
-            for (spec, file) in specs.iter().zip(stages) {
-                let c = calibrate_vehicle(spec, &calibrated, &|_| {}).expect("evaluates");
-                assert!(
-                    c.cost_start < 1e-8,
-                    "{vehicle}, stage {file}: cost {} at the committed values",
-                    c.cost_start
-                );
-            }
         }
     }
 

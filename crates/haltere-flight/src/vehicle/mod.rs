@@ -2,8 +2,9 @@
 //! TOML files whose every value carries its source in a comment.
 //!
 //! Three vehicles are embedded in the binary (`drosophila-male`, `drosophila-female`,
-//! `calliphora`), calibrated, beside the uncalibrated estimates they started from
-//! (`drosophila-male-estimates` and so on); any other file can be given by path.
+//! `calliphora`); the Drosophila ones calibrated, beside the uncalibrated estimates they
+//! started from (`drosophila-male-estimates`, `drosophila-female-estimates`); any other file
+//! can be given by path.
 
 use std::path::Path;
 
@@ -19,11 +20,12 @@ mod validate;
 pub use planform::*;
 pub use spec::*;
 
-/// The embedded vehicle files, by name: the three calibrated vehicles (their values fitted
-/// by `haltere calibrate` where the dissertation leaves them unstated; see each file's
-/// header and the repository's `calibrations/`), and the uncalibrated estimates they started
-/// from, under `<name>-estimates`, for side-by-side comparison.
-pub const EMBEDDED: [(&str, &str); 6] = [
+/// The embedded vehicle files, by name: the calibrated Drosophila vehicles (their values
+/// fitted by `haltere calibrate` where the dissertation leaves them unstated; see each file's
+/// header and the repository's `calibrations/`) with the uncalibrated estimates they started
+/// from, under `<name>-estimates`, for side-by-side comparison; and Calliphora, whose
+/// calibration the held-out numbers rejected (`calibrations/calliphora.toml`).
+pub const EMBEDDED: [(&str, &str); 5] = [
     (
         "drosophila-male",
         include_str!("../../../../vehicles/drosophila-male.toml"),
@@ -43,10 +45,6 @@ pub const EMBEDDED: [(&str, &str); 6] = [
     (
         "drosophila-female-estimates",
         include_str!("../../../../vehicles/drosophila-female-estimates.toml"),
-    ),
-    (
-        "calliphora-estimates",
-        include_str!("../../../../vehicles/calliphora-estimates.toml"),
     ),
 ];
 
