@@ -13,6 +13,7 @@
 //! shape than the reconstruction's template into any DLT rig over real backgrounds.
 
 pub mod angles;
+pub mod body_fit;
 pub mod calibrate;
 pub mod camera;
 pub mod carve;

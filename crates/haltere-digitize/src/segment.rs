@@ -263,7 +263,7 @@ fn scaled_points(ells: &[Ellipsoid], step: f64, scale: f64) -> Vec<Vector3<f64>>
 /// Body frame with long axis `d` and zero roll about it: the right axis level, `d x up`
 /// (so the down axis `d x right` has no component out of the vertical plane through `d`);
 /// a vertical axis takes the right axis `d x x`.
-fn frame_from_axis(d: &Vector3<f64>, up: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn frame_from_axis(d: &Vector3<f64>, up: &Vector3<f64>) -> Matrix3<f64> {
     let r = d.cross(up);
     let r = if r.norm() > 1e-9 {
         r.normalize()

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::DigitizeError;
 use crate::angles::Side;
+use crate::body_fit::{BodyFit, BodyFitParams, BodySilhouettes};
 use crate::camera::Camera;
 use crate::segment::body_estimate;
 use crate::silhouette::{Integral, Mask};
@@ -93,6 +94,123 @@ fn smoothed_poses(
         .collect()
 }
 
+/// Unconstrained body estimates of frames `have..hi` (every [`BODY_STRIDE`]-th; `None` for
+/// the others and for frames that failed), whose hulls are `hulls[have - lo..hi - lo]`.
+/// In parallel blocks of consecutive frames aligned on multiples of [`SEED_BLOCK_FRAMES`]
+/// (so a frame's estimate does not depend on where the chunks fall): the first estimate of
+/// a block (or one after a failure) gets the full search, the others a local search seeded
+/// from the estimate before (see `segment_seeded`); `carried_seed` is the estimate before
+/// `have`, for a block that starts mid-way. Each estimate is then refined against the
+/// silhouettes when `p.body_fit` is set (see [`crate::body_fit`]); the fill stays the
+/// voxel template's.
+fn body_estimates(
+    cams: &[Camera],
+    hulls: &[Result<Carved, DigitizeError>],
+    lo: usize,
+    have: usize,
+    hi: usize,
+    carried_seed: Option<BodyEstimate>,
+    p: &DigitizeParams,
+) -> Vec<Option<BodyEstimate>> {
+    let blocks: Vec<(usize, usize)> = {
+        let mut b = Vec::new();
+        let mut s = have;
+        while s < hi {
+            let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
+            b.push((s, e));
+            s = e;
+        }
+        b
+    };
+    let est: Vec<Option<BodyEstimate>> = blocks
+        .into_par_iter()
+        .flat_map_iter(|(s, e)| {
+            let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
+                None
+            } else {
+                carried_seed
+            };
+            let mut out = Vec::with_capacity(e - s);
+            for i in s..e {
+                if i % BODY_STRIDE != 0 {
+                    out.push(None);
+                    continue;
+                }
+                let est = hulls[i - lo].as_ref().ok().and_then(|c| {
+                    let seed = prev.map(|(o, a, f)| ((o, a), f));
+                    let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
+                    Some((o, b.column(0).into(), f))
+                });
+                prev = est;
+                out.push(est);
+            }
+            out
+        })
+        .collect();
+    let Some(bf) = &p.body_fit else {
+        return est;
+    };
+    est.into_par_iter()
+        .enumerate()
+        .map(|(j, e)| {
+            let (o, a, f) = e?;
+            let c = hulls[have + j - lo].as_ref().ok()?;
+            let r = refine_body(cams, &c.sats, p, bf, &o, &a);
+            Some((r.origin_m, r.axis, f))
+        })
+        .collect()
+}
+
+/// The body pose (`origin`, `axis`) refined against one frame's silhouettes (their
+/// summed-area tables `sats`), see [`crate::body_fit`].
+pub fn refine_body(
+    cams: &[Camera],
+    sats: &[Integral],
+    p: &DigitizeParams,
+    bf: &BodyFitParams,
+    origin: &Vector3<f64>,
+    axis: &Vector3<f64>,
+) -> BodyFit {
+    // the first stage's truncation, twice: where the outline may go while the fit moves
+    let margin = 2.0 * bf.truncation_px[0] + 2.0;
+    let s = BodySilhouettes::new(
+        cams,
+        sats,
+        &p.segment.body_ellipsoids,
+        p.segment.up(),
+        origin,
+        axis,
+        margin,
+    );
+    s.fit(origin, axis, bf)
+}
+
+/// The body (origin, long axis toward `forward_hint`) per frame that
+/// [`digitize_sequence`] digitizes frames `0..n` with: the per-frame estimates of
+/// `body_estimates` smoothed over `body_window_frames`. All frames are carved at once,
+/// so this is for sequences that fit in memory (evaluation, a short clip).
+pub fn body_track<F>(
+    cams: &[Camera],
+    n: usize,
+    p: &DigitizeParams,
+    body_window_frames: usize,
+    masks: F,
+) -> Vec<Option<(Vector3<f64>, Vector3<f64>)>>
+where
+    F: Fn(usize) -> Result<Vec<Mask>, DigitizeError> + Sync,
+{
+    let hulls: Vec<Result<Carved, DigitizeError>> = (0..n)
+        .into_par_iter()
+        .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i)))
+        .collect();
+    let first = body_estimates(cams, &hulls, 0, 0, n, None, p);
+    let fwd = Vector3::from(p.segment.forward_hint);
+    smoothed_poses(&first, body_window_frames / 2)
+        .into_iter()
+        .map(|x| x.map(|(o, a)| (o, if a.dot(&fwd) < 0.0 { -a } else { a })))
+        .collect()
+}
+
 /// Digitizes frames `0..n`, getting each frame's masks from `masks(i)`. Two passes, each
 /// parallel over frames: carving and an unconstrained body estimate, then segmentation and
 /// fits with the body axis smoothed over `body_window_frames` (about one wingbeat).
@@ -136,51 +254,11 @@ where
                 .into_par_iter()
                 .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i))),
         );
-        // Unconstrained body estimates of the new frames (every BODY_STRIDE-th), in
-        // parallel blocks of consecutive frames aligned on multiples of SEED_BLOCK_FRAMES
-        // (so a frame's estimate does not depend on where the chunks fall): the first
-        // estimate of a block (or one after a failure) gets the full search, the others a
-        // local search seeded from the estimate before (see `segment_seeded`); the wing
-        // split waits for the second pass.
-        let blocks: Vec<(usize, usize)> = {
-            let mut b = Vec::new();
-            let mut s = have;
-            while s < hi {
-                let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
-                b.push((s, e));
-                s = e;
-            }
-            b
-        };
         let carried_seed = (lo..have)
             .rev()
             .find(|f| f % BODY_STRIDE == 0)
             .and_then(|f| first[f - lo]);
-        let new_first: Vec<Option<BodyEstimate>> = blocks
-            .into_par_iter()
-            .flat_map_iter(|(s, e)| {
-                let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
-                    None
-                } else {
-                    carried_seed
-                };
-                let mut out = Vec::with_capacity(e - s);
-                for i in s..e {
-                    if i % BODY_STRIDE != 0 {
-                        out.push(None);
-                        continue;
-                    }
-                    let est = hulls[i - lo].as_ref().ok().and_then(|c| {
-                        let seed = prev.map(|(o, a, f)| ((o, a), f));
-                        let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
-                        Some((o, b.column(0).into(), f))
-                    });
-                    prev = est;
-                    out.push(est);
-                }
-                out
-            })
-            .collect();
+        let new_first = body_estimates(cams, &hulls, lo, have, hi, carried_seed, p);
         first.extend(new_first);
         let prior = smoothed_poses(&first, half);
         let fwd_hint = Vector3::from(p.segment.forward_hint);

@@ -3,6 +3,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use crate::body_fit::BodyFitParams;
 use crate::carve::CarveParams;
 use crate::segment::SegmentParams;
 use crate::synth::ModelInsect;
@@ -32,6 +33,10 @@ pub struct DigitizeParams {
     /// Morphology prior (body template, wing planform), when the silhouettes should be
     /// used to refine the wing angles (see [`crate::wing_fit::refine`]).
     pub morphology: Option<ModelInsect>,
+    /// The body pose refined against the silhouettes (see [`crate::body_fit`]) after the
+    /// voxel template fit, when set.
+    #[serde(default)]
+    pub body_fit: Option<BodyFitParams>,
 }
 
 impl DigitizeParams {
@@ -65,6 +70,7 @@ impl DigitizeParams {
             outboard_min_m: 0.3 * m.wing_length_m,
             body_to_stroke_plane_rad: m.body_to_stroke_plane_rad(),
             morphology: Some(m.clone()),
+            body_fit: Some(BodyFitParams::for_voxel(voxel_m)),
         }
     }
 }
