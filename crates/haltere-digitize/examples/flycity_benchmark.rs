@@ -6,12 +6,16 @@
 //! The flycity kit carries no licence, so it is not in the repository: pass its folder.
 //!
 //! ```text
-//! cargo run --release -p haltere-digitize --example flycity_benchmark -- FLYCITY_DIR [FRAMES] [mesh-hinge]
+//! cargo run --release -p haltere-digitize --example flycity_benchmark -- FLYCITY_DIR [FRAMES] [OPTION...]
 //! ```
 //!
-//! With `mesh-hinge` the digitizer's hinge prior is moved from the template's to the mesh
-//! fly's (flytracker's joint, re-expressed from flytracker's body origin at 42.25 % of the
-//! length to the template's origin): the difference the hinge prior makes.
+//! The hinge is stated as a measurement on the body, from the kit's morphology of this fly
+//! (flytracker's joint in `model_parameters.json`, as fractions of the body length behind
+//! the head tip, lateral and above the axis); `template-hinge` keeps the template's own
+//! hinge instead. `no-body-fit` leaves out the silhouette fit of the body pose.
+//! `planform-diagnostics` prints where the rendered membrane's area lies about its span
+//! axis, and `pitch-diagnostics` each frame's pitch error beside how edge-on the true wing
+//! is in each view (diagnostics of the error, from the truth; nothing the digitizer uses).
 //!
 //! `FLYCITY_DIR` holds `calibration.csv` (DLTdv layout, metres, haltere pixels),
 //! `cam1..cam3/background.png` and `manual_fit.csv` (`manual_*` poses). Printed: the mean
@@ -24,16 +28,18 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use haltere_digitize::angles::wrap_half_turn;
+use haltere_digitize::body_fit::BodyFitParams;
 use haltere_digitize::camera::{Camera, read_dlt_csv};
 use haltere_digitize::carve::carve;
 use haltere_digitize::pipeline::{
-    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_sequence, score, search_centre,
+    AngleRecord, DEFAULT_VOXEL_PIXELS, DigitizeParams, body_track, digitize_sequence, refine_body,
+    score, search_centre,
 };
 use haltere_digitize::segment::body_estimate;
-use haltere_digitize::silhouette::{Grey, Mask, SilhouetteParams, extract, read_grey};
+use haltere_digitize::silhouette::{Grey, Integral, Mask, SilhouetteParams, extract, read_grey};
 use haltere_digitize::synth::{
-    FLYTRACKER_ORIGIN_FROM_TAIL, MeshImaging, MeshInsect, ModelInsect, flytracker_hinges,
-    read_pose_table, render_mesh_frame,
+    FLYTRACKER_ORIGIN_FROM_TAIL, HingeMeasure, MeshImaging, MeshInsect, ModelInsect,
+    flytracker_hinges, read_pose_table, render_mesh_frame,
 };
 use nalgebra::Vector3;
 
@@ -64,10 +70,23 @@ impl Packed {
             bits,
         }
     }
+    /// The mask unpacked a word at a time (most words of a frame are empty).
     fn mask(&self) -> Mask {
-        Mask::from_fn(self.width, self.height, |i| {
-            self.bits[i / 64] >> (i % 64) & 1 == 1
-        })
+        let n = self.width as usize * self.height as usize;
+        let mut data = Vec::with_capacity(n);
+        for (w, &word) in self.bits.iter().enumerate() {
+            let k = (n - 64 * w).min(64);
+            if word == 0 {
+                data.resize(data.len() + k, false);
+            } else {
+                data.extend((0..k).map(|b| word >> b & 1 == 1));
+            }
+        }
+        Mask {
+            width: self.width,
+            height: self.height,
+            data,
+        }
     }
 }
 
@@ -116,6 +135,34 @@ fn recalibrate(cams: &[Camera], rows: &[haltere_digitize::synth::PoseRow]) {
             Err(e) => println!("cam{}: recalibration failed: {e}", k + 1),
         }
     }
+}
+
+/// The right wing joint of the kit's morphology (`derived.right_wing_joint_body_frame_mm`
+/// of `model_parameters.json`: flytracker's joint, forward / right / ventral from its body
+/// origin at 42.25 % of the body length from the tail, `derived.body_length_mm`) as a
+/// measurement on the body.
+fn stated_hinge(dir: &Path) -> Result<HingeMeasure, Box<dyn std::error::Error>> {
+    let path = dir.join("model_parameters.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    let d = &v["derived"];
+    let l = d["body_length_mm"]
+        .as_f64()
+        .ok_or("model_parameters.json: no derived.body_length_mm")?;
+    let j: Vec<f64> = d["right_wing_joint_body_frame_mm"]
+        .as_array()
+        .ok_or("model_parameters.json: no derived.right_wing_joint_body_frame_mm")?
+        .iter()
+        .filter_map(serde_json::Value::as_f64)
+        .collect();
+    let [x, y, z] = j[..] else {
+        return Err("model_parameters.json: the joint is not three numbers".into());
+    };
+    Ok(HingeMeasure {
+        behind_head_tip: (1.0 - FLYTRACKER_ORIGIN_FROM_TAIL) - x / l,
+        lateral: y / l,
+        dorsal: -z / l,
+    })
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -201,28 +248,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|c| c.pixel_footprint_m(&c0))
             .fold(f64::INFINITY, f64::min);
     let mut p = DigitizeParams::for_model(&model, voxel_m);
-    if args.get(3).map(String::as_str) == Some("mesh-hinge") {
-        let ext = |e: &haltere_digitize::synth::Ellipsoid, s: f64| {
-            e.centre_body_m[0] + s * e.semi_axes_m[0]
-        };
-        let parts = [model.head, model.thorax, model.abdomen];
-        let tail = parts
-            .iter()
-            .map(|e| ext(e, -1.0))
-            .fold(f64::INFINITY, f64::min);
-        let head = parts
-            .iter()
-            .map(|e| ext(e, 1.0))
-            .fold(f64::NEG_INFINITY, f64::max);
-        let frac = -tail / (head - tail);
-        let j = flytracker_hinges(BODY_LENGTH_M)[0];
-        let shift = (frac - FLYTRACKER_ORIGIN_FROM_TAIL) * BODY_LENGTH_M;
+    let opt = |name: &str| args.iter().skip(3).any(|a| a == name);
+    if opt("no-body-fit") {
+        p.body_fit = None;
+    }
+    // The hinge: by default where the kit's morphology (flytracker's model of this fly,
+    // `model_parameters.json`) puts the joint, restated as a measurement on the body
+    // (behind the head tip, lateral, above the axis, in body lengths) and placed on the
+    // template by `ModelInsect::with_hinge`; with `template-hinge`, the template's own.
+    if !opt("template-hinge") {
+        let h = stated_hinge(&dir)?;
+        let stated = model.with_hinge(&h)?;
         println!(
-            "hinge prior moved from the template's {:?} mm to the mesh fly's {:?} mm",
+            "hinge stated from the kit's morphology: {:.4} body lengths behind the head tip, \
+             {:.4} lateral, {:.4} above the axis; on the template {:?} mm (the template's own: {:?} mm)",
+            h.behind_head_tip,
+            h.lateral,
+            h.dorsal,
+            stated.hinge_body_m.map(|x| (x * 1e6).round() / 1e3),
             p.hinge_body_m.map(|x| (x * 1e6).round() / 1e3),
-            [j.x - shift, j.y, j.z].map(|x| (x * 1e6).round() / 1e3)
         );
-        p.hinge_body_m = [j.x - shift, j.y, j.z];
+        p.hinge_body_m = stated.hinge_body_m;
     }
     // what a user of this rig knows: z is up, and the fly heads roughly toward -x +y
     let fwd = Vector3::new(-1.0, 1.0, 0.0).normalize();
@@ -284,12 +330,74 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
+    if opt("planform-diagnostics") {
+        // where the rendered membrane lies about its wing frame's span axis: the area
+        // centroid beyond 0.3 R (what the plate is compared with), as an angle in the wing
+        // plane from the span axis toward +x (the leading edge)
+        let w = &fly.wings[0];
+        let (mut a, mut c) = (0.0, Vector3::zeros());
+        for t in &w.triangles {
+            let ar = 0.5 * (t[1] - t[0]).cross(&(t[2] - t[0])).norm();
+            let m = (t[0] + t[1] + t[2]) / 3.0;
+            if m.y.abs() > 0.3 * WING_LENGTH_M {
+                a += ar;
+                c += m * ar;
+            }
+        }
+        let c = c / a;
+        let (lo, hi) = w
+            .triangles
+            .iter()
+            .flatten()
+            .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v.x), h.max(v.x)));
+        println!(
+            "membrane beyond 0.3 R: centroid {:?} mm, {:.2} deg from the span axis; chord extent x {:.3}..{:.3} mm",
+            (c * 1e3).as_slice(),
+            c.x.atan2(c.y.abs()).to_degrees(),
+            lo * 1e3,
+            hi * 1e3
+        );
+    }
+    if opt("pitch-diagnostics") {
+        // per frame and wing: pitch error against how edge-on the true wing is in each view
+        // (|cos| of the angle between its normal and the view ray at mid-span, sorted)
+        for t in &truth {
+            let Some(m) = by_frame.get(&t.frame) else {
+                continue;
+            };
+            let pose = &rows[t.frame].pose;
+            let rb = pose.body.to_rotation_matrix();
+            for (k, side) in ["right", "left"].iter().enumerate() {
+                let rw = rb * pose.wings[k].to_rotation_matrix();
+                let normal = rw * Vector3::z();
+                let sgn = if k == 0 { 1.0 } else { -1.0 };
+                let hinge = pose.origin_m + rb * flytracker_hinges(BODY_LENGTH_M)[k];
+                let mid = hinge + rw * Vector3::new(0.0, sgn * 0.6 * WING_LENGTH_M, 0.0);
+                let mut c: Vec<f64> = cams
+                    .iter()
+                    .map(|cam| {
+                        let uv = cam.project(&mid).expect("in front");
+                        cam.ray(&uv).dir.dot(&normal).abs()
+                    })
+                    .collect();
+                c.sort_by(f64::total_cmp);
+                let e = wrap_half_turn(m.wings[k].pitch_rad - t.wings[k].pitch_rad).to_degrees();
+                println!(
+                    "  pitchdiag frame {:3} {side:<5} err {e:+7.2} edge-on |cos| {:.2} {:.2} {:.2}",
+                    t.frame, c[0], c[1], c[2]
+                );
+            }
+        }
+    }
     for e in &failed {
         println!("  skipped {e}");
     }
-    // Body axis: the per-frame template estimate (full search, before the pipeline's
-    // smoothing over a wingbeat) against the pose table's axis.
-    let mut body_err = Vec::new();
+    // Body axis against the pose table's: the per-frame voxel template estimate (full
+    // search), the same refined against the silhouettes, and the track the digitizer
+    // used (estimates smoothed over a wingbeat).
+    let mut voxel_err = Vec::new();
+    let mut sil_err = Vec::new();
+    let mut fit_s = 0.0;
     for (i, row) in rows.iter().take(n).enumerate() {
         let m = masks_of(i)?;
         let Some(c) = search_centre(&cams, &m) else {
@@ -298,22 +406,96 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let Ok(hull) = carve(&cams, &m, &c, &p.carve) else {
             continue;
         };
-        if let Ok((_, b, _)) = body_estimate(&hull, &p.segment, None, i) {
+        if let Ok((o, b, _)) = body_estimate(&hull, &p.segment, None, i) {
             let a: Vector3<f64> = b.column(0).into();
-            body_err.push(a.angle(&row.pose.body_axis()).to_degrees());
+            voxel_err.push(a.angle(&row.pose.body_axis()).to_degrees());
+            let sats: Vec<Integral> = m.iter().map(Integral::new).collect();
+            let bf = BodyFitParams::for_voxel(voxel_m);
+            let t = Instant::now();
+            let r = refine_body(&cams, &sats, &p, &bf, &o, &a);
+            fit_s += t.elapsed().as_secs_f64();
+            sil_err.push(r.axis.angle(&row.pose.body_axis()).to_degrees());
         }
     }
-    body_err.sort_by(f64::total_cmp);
-    let mean = body_err.iter().sum::<f64>() / body_err.len().max(1) as f64;
     println!(
-        "body axis (per-frame template estimate, {} frames): mean {:.2} deg, median {:.2}, max {:.2}",
-        body_err.len(),
-        mean,
-        body_err
-            .get(body_err.len() / 2)
-            .copied()
-            .unwrap_or(f64::NAN),
-        body_err.last().copied().unwrap_or(f64::NAN)
+        "silhouette body fit: {:.2} ms per frame",
+        1e3 * fit_s / sil_err.len().max(1) as f64
     );
+    let track = body_track(&cams, n, &p, window, masks_of);
+    let track_err: Vec<f64> = track
+        .iter()
+        .zip(&rows)
+        .filter_map(|(t, row)| Some(t.as_ref()?.1.angle(&row.pose.body_axis()).to_degrees()))
+        .collect();
+    // Where the track's errors lie, in the true body axes (forward, right, down): the axis
+    // error as yaw and pitch, the true roll against the level frame the digitizer assumes
+    // before its wing split, and the right hinge's world position (the stated hinge on the
+    // level frame of the track) against the rendered fly's.
+    let mut diag: Vec<[f64; 6]> = Vec::new();
+    let j_true = flytracker_hinges(BODY_LENGTH_M)[0];
+    for (t, row) in track.iter().zip(&rows) {
+        let Some((o, a)) = t else { continue };
+        let rt = row.pose.body.to_rotation_matrix();
+        let a_b = rt.inverse() * a;
+        let d = row.pose.body_axis();
+        let level = d.cross(&up).normalize();
+        let y_true = rt * Vector3::y();
+        let roll = level.cross(&y_true).dot(&d).atan2(level.dot(&y_true));
+        let right = a.cross(&up).normalize();
+        let b = nalgebra::Matrix3::from_columns(&[*a, right, a.cross(&right)]);
+        let h = Vector3::from(p.hinge_body_m);
+        let err = rt.inverse() * ((o + b * h) - (row.pose.origin_m + rt * j_true));
+        diag.push([
+            a_b.y.atan2(a_b.x).to_degrees(),
+            (-a_b.z).atan2(a_b.x).to_degrees(),
+            roll.to_degrees(),
+            err.x * 1e3,
+            err.y * 1e3,
+            err.z * 1e3,
+        ]);
+    }
+    let m = diag.len().max(1) as f64;
+    let mean: [f64; 6] = std::array::from_fn(|k| diag.iter().map(|x| x[k]).sum::<f64>() / m);
+    let sd: [f64; 6] = std::array::from_fn(|k| {
+        (diag.iter().map(|x| (x[k] - mean[k]).powi(2)).sum::<f64>() / m).sqrt()
+    });
+    println!(
+        "track in the true body axes: yaw error {:+.2} (sd {:.2}) deg, pitch error {:+.2} (sd {:.2}) deg; \
+         true roll {:+.2} (sd {:.2}) deg; right hinge error {:+.3}, {:+.3}, {:+.3} mm (sd {:.3}, {:.3}, {:.3})",
+        mean[0],
+        sd[0],
+        mean[1],
+        sd[1],
+        mean[2],
+        sd[2],
+        mean[3],
+        mean[4],
+        mean[5],
+        sd[3],
+        sd[4],
+        sd[5]
+    );
+    for (what, mut e) in [
+        ("per-frame voxel template estimate", voxel_err),
+        ("per-frame, refined on the silhouettes", sil_err),
+        (
+            if p.body_fit.is_some() {
+                "digitizer's track (refined, smoothed)"
+            } else {
+                "digitizer's track (voxel, smoothed)"
+            },
+            track_err,
+        ),
+    ] {
+        e.sort_by(f64::total_cmp);
+        let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
+        println!(
+            "body axis, {what} ({} frames): mean {:.2} deg, median {:.2}, max {:.2}",
+            e.len(),
+            mean,
+            e.get(e.len() / 2).copied().unwrap_or(f64::NAN),
+            e.last().copied().unwrap_or(f64::NAN)
+        );
+    }
     Ok(())
 }

@@ -16,6 +16,62 @@ pub struct Ellipsoid {
     pub semi_axes_m: [f64; 3],
 }
 
+/// A wing hinge's position as measured on the animal (from images of it, or a dissection),
+/// each coordinate a fraction of the body's tail-to-head length, so that it carries over to
+/// a template of another size: how far behind the tip of the head along the body's long
+/// axis, how far to the side of the plane of symmetry (the right hinge; the left mirrors
+/// it), and how far above the long axis (dorsal positive).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HingeMeasure {
+    /// Distance behind the head's tip along the long axis, body lengths, in (0, 1).
+    pub behind_head_tip: f64,
+    /// Distance from the plane of symmetry, body lengths, in (0, 0.5).
+    pub lateral: f64,
+    /// Height above the long axis (dorsal positive), body lengths, in (-0.5, 0.5).
+    pub dorsal: f64,
+}
+
+impl HingeMeasure {
+    /// Checks each coordinate lies in its range (see the fields).
+    ///
+    /// # Errors
+    /// [`DigitizeError::BadParameter`] naming the first coordinate out of range.
+    pub fn validate(&self) -> Result<(), DigitizeError> {
+        let check = |name: &'static str, v: f64, lo: f64, hi: f64, allowed: &'static str| {
+            if v > lo && v < hi {
+                Ok(())
+            } else {
+                Err(DigitizeError::BadParameter {
+                    name,
+                    value: v,
+                    allowed,
+                })
+            }
+        };
+        check(
+            "hinge behind_head_tip (body lengths)",
+            self.behind_head_tip,
+            0.0,
+            1.0,
+            "(0, 1)",
+        )?;
+        check(
+            "hinge lateral (body lengths)",
+            self.lateral,
+            0.0,
+            0.5,
+            "(0, 0.5)",
+        )?;
+        check(
+            "hinge dorsal (body lengths)",
+            self.dorsal,
+            -0.5,
+            0.5,
+            "(-0.5, 0.5)",
+        )
+    }
+}
+
 /// Morphology of a model insect.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelInsect {
@@ -165,6 +221,42 @@ impl ModelInsect {
             wing_thickness_m: self.wing_thickness_m * k,
             body_angle_rad: self.body_angle_rad,
             stroke_plane_rad: self.stroke_plane_rad,
+        })
+    }
+
+    /// Where the body template ends along its long axis: the x of its tail tip and of its
+    /// head tip (the extreme points of its ellipsoids), m.
+    pub fn body_tips_m(&self) -> (f64, f64) {
+        let parts = [self.head, self.thorax, self.abdomen];
+        let tail = parts
+            .iter()
+            .map(|e| e.centre_body_m[0] - e.semi_axes_m[0])
+            .fold(f64::INFINITY, f64::min);
+        let head = parts
+            .iter()
+            .map(|e| e.centre_body_m[0] + e.semi_axes_m[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        (tail, head)
+    }
+
+    /// Tail-to-head length of the body template, m.
+    pub fn body_length_m(&self) -> f64 {
+        let (tail, head) = self.body_tips_m();
+        head - tail
+    }
+
+    /// This model with its wing hinges where `h` says they are on the animal, in body
+    /// lengths of this template (see [`HingeMeasure`]); the left hinge mirrors the right.
+    ///
+    /// # Errors
+    /// A value of `h` out of its range, named.
+    pub fn with_hinge(&self, h: &HingeMeasure) -> Result<Self, DigitizeError> {
+        h.validate()?;
+        let (_, head) = self.body_tips_m();
+        let l = self.body_length_m();
+        Ok(Self {
+            hinge_body_m: [head - h.behind_head_tip * l, h.lateral * l, -h.dorsal * l],
+            ..self.clone()
         })
     }
 
@@ -396,5 +488,41 @@ impl Kinematics {
         let mut a = p.at(self.freq_hz, t_s);
         a.pitch_rad = wrap_half_turn(a.pitch_rad);
         a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hinge half-way along the body, a tenth of a body length to the side and level
+    /// with the axis lands at the mid-point of the template's tips; the mirror-image
+    /// measurement (left instead of right, below instead of above) is refused, naming the
+    /// coordinate.
+    #[test]
+    fn hinge_from_measurement() {
+        let m = ModelInsect::drosophila();
+        let (tail, head) = m.body_tips_m();
+        // the Drosophila template: tail tip at -1.2 mm, head tip at 1.17 mm
+        assert!((tail + 1.2e-3).abs() < 1e-12 && (head - 1.17e-3).abs() < 1e-12);
+        let h = m
+            .with_hinge(&HingeMeasure {
+                behind_head_tip: 0.5,
+                lateral: 0.1,
+                dorsal: 0.2,
+            })
+            .expect("in range")
+            .hinge_body_m;
+        let l = 2.37e-3;
+        for (got, want) in h.iter().zip([(tail + head) / 2.0, 0.1 * l, -0.2 * l]) {
+            assert!((got - want).abs() < 1e-12, "{h:?}");
+        }
+        let bad = HingeMeasure {
+            behind_head_tip: 0.4,
+            lateral: -0.1,
+            dorsal: 0.1,
+        };
+        let e = m.with_hinge(&bad).expect_err("a left hinge").to_string();
+        assert!(e.contains("lateral") && e.contains("-0.1"), "{e}");
     }
 }
