@@ -760,13 +760,12 @@ fn segment_impl(
         wings.swap(0, 1);
         cent.swap(0, 1);
     }
-    let lat = cent[0] - cent[1];
-    let lat = lat - fwd * fwd.dot(&lat);
-    let right = if lat.norm() > 1e-12 {
-        lat.normalize()
-    } else {
-        r0
-    };
+    // The body frame keeps the template's: zero roll about the long axis relative to the
+    // up hint. (The lateral direction between the wing groups' centroids, used before,
+    // tilts with every difference between the two wings' deviation: on the flycity rig,
+    // whose fly does not roll, it rolled the frame enough to put a -6.8 deg offset on the
+    // left wing's deviation against -1.5 deg on the right's.)
+    let right: Vector3<f64> = bframe.column(1).into();
     let down = fwd.cross(&right);
     Ok(Segmentation {
         body,

@@ -43,15 +43,22 @@ pub const SEED_BLOCK_FRAMES: usize = 8;
 /// frame gives 0.74 deg.) A divisor of [`SEED_BLOCK_FRAMES`].
 pub const BODY_STRIDE: usize = 2;
 
+/// Estimates whose axis is further than this from the mean of the estimates around them
+/// are left out of the smoothed pose (0.175 rad, 10 deg: several times the scatter of good
+/// estimates, 1-3 deg, and well under the 40-80 deg of a template fit misled by the wings).
+const OUTLIER_AXIS_RAD: f64 = 0.175;
+
 /// One frame's unconstrained body estimate: origin, long axis, template fill.
 type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
 
 /// Body (origin, long axis) per frame from the frames around it. Within `half_window`
 /// frames, the frames whose template is wholly filled (fill at least the window's best less
-/// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
-/// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
-/// wingbeat), evaluated at the frame (or at the nearest of those frames, if it lies beyond
-/// them).
+/// 0.5 %) are the ones where the wings are clear of the body; those whose axis lies within
+/// [`OUTLIER_AXIS_RAD`] of their mean (sign-aligned) are kept, and their origins and axes
+/// fitted by straight lines in time (steady flight and turning over a wingbeat), evaluated
+/// at the frame (or at the nearest of those frames, if it lies beyond them). (An axis
+/// averaged over the window instead lags a turning body: on the flycity rig the track was
+/// 2.3 deg off against 1.0 deg for the per-frame silhouette fits' median.)
 fn smoothed_poses(
     first: &[Option<BodyEstimate>],
     half_window: usize,
@@ -66,28 +73,42 @@ fn smoothed_poses(
             let top = win.iter().map(|w| w.3).fold(f64::MIN, f64::max);
             let good: Vec<_> = win.iter().filter(|w| w.3 >= top - 0.005).collect();
             let r = good.first()?.2;
-            let axis: Vector3<f64> = good
+            let aligned = |a: Vector3<f64>| if a.dot(&r) < 0.0 { -a } else { a };
+            let mean_axis: Vector3<f64> = good.iter().map(|w| aligned(w.2)).sum();
+            let mean_axis = mean_axis.normalize();
+            // estimates turned far from the window's mean axis (a template fit misled
+            // where the wings merge with the body) are left out
+            let kept: Vec<_> = good
                 .iter()
-                .map(|w| if w.2.dot(&r) < 0.0 { -w.2 } else { w.2 })
-                .sum();
+                .copied()
+                .filter(|w| aligned(w.2).angle(&mean_axis) < OUTLIER_AXIS_RAD)
+                .collect();
+            let good = if kept.is_empty() { good } else { kept };
             let n = good.len() as f64;
             let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
             let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
+            let am = good.iter().map(|w| aligned(w.2)).sum::<Vector3<f64>>() / n;
             let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
             // the line is evaluated at the frame, or at the nearest estimate's time when the
             // frame lies beyond them (near either end of the sequence): a slope fitted to
             // a few estimates on one side is not extrapolated
             let t_lo = good.iter().map(|w| w.0).fold(f64::MAX, f64::min);
             let t_hi = good.iter().map(|w| w.0).fold(f64::MIN, f64::max);
-            let origin = if stt > 0.0 {
+            let at = 0.0f64.clamp(t_lo, t_hi) - tm;
+            let (origin, axis) = if stt > 0.0 {
                 let slope = good
                     .iter()
                     .map(|w| (w.1 - om) * (w.0 - tm))
                     .sum::<Vector3<f64>>()
                     / stt;
-                om + slope * (0.0f64.clamp(t_lo, t_hi) - tm)
+                let a_slope = good
+                    .iter()
+                    .map(|w| (aligned(w.2) - am) * (w.0 - tm))
+                    .sum::<Vector3<f64>>()
+                    / stt;
+                (om + slope * at, am + a_slope * at)
             } else {
-                om
+                (om, am)
             };
             Some((origin, axis.normalize()))
         })
