@@ -270,6 +270,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         p.hinge_body_m = stated.hinge_body_m;
     }
+    // The wing outline's chordwise split about the hinge-to-tip line, stated from the
+    // kit's wing model as the hinge is (its outline reaches +0.37 and -0.69 model units
+    // along the chord, README): 0.37 / 1.06 of the chord ahead; `centred-plate` keeps 0.5.
+    if !opt("centred-plate") {
+        p = p.with_chord_ahead_fraction(0.37 / (0.37 + 0.69))?;
+        println!(
+            "wing plate: {:.3} of the chord ahead of the span line",
+            p.chord_ahead_fraction
+        );
+    }
     // what a user of this rig knows: z is up, and the fly heads roughly toward -x +y
     let fwd = Vector3::new(-1.0, 1.0, 0.0).normalize();
     let up = Vector3::z();

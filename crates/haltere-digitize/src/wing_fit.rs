@@ -298,6 +298,10 @@ pub mod refine {
         pub wing_length_m: f64,
         /// Only the plate beyond this span fraction is compared (the root merges with the body).
         pub r_min_frac: f64,
+        /// Fraction of the chord ahead of the span line, toward the chord axis (0.5: the
+        /// plate is centred on the span line, and a plate and its half-turn in pitch are
+        /// the same plate).
+        pub chord_ahead_fraction: f64,
     }
 
     impl PlateProblem<'_> {
@@ -309,11 +313,17 @@ pub mod refine {
             let xs: Vec<f64> = (0..=OUTLINE_STATIONS)
                 .map(|i| r0 + (r - r0) * i as f64 / OUTLINE_STATIONS as f64)
                 .collect();
-            let half = |x: f64| 0.5 * self.chord.chord_m(x / r);
+            let f = self.chord_ahead_fraction;
+            let c = |x: f64| self.chord.chord_m(x / r);
             xs.iter()
-                .map(|&x| (x, half(x)))
-                .chain(xs.iter().rev().map(|&x| (x, -half(x))))
+                .map(|&x| (x, f * c(x)))
+                .chain(xs.iter().rev().map(|&x| (x, -(1.0 - f) * c(x))))
                 .collect()
+        }
+
+        /// Is the plate centred on its span line (so pitch is a half-turn angle)?
+        fn symmetric(&self) -> bool {
+            self.chord_ahead_fraction == 0.5
         }
 
         fn scorer(&self) -> Scorer<'_> {
@@ -332,11 +342,13 @@ pub mod refine {
         /// consistent; the caller picks between them by continuity in time.
         pub fn refine(&self, init: WingAngles) -> Vec<(WingAngles, f64)> {
             let mut sc = self.scorer();
-            // pitch scan with the hull's stroke and deviation
-            let scan: Vec<(f64, f64)> = (0..90)
+            // pitch scan with the hull's stroke and deviation, over the half turn (or the
+            // whole turn, for a plate off-centre on its span line)
+            let turns = if self.symmetric() { 1 } else { 2 };
+            let scan: Vec<(f64, f64)> = (0..90 * turns)
                 .map(|k| {
                     let mut a = init;
-                    a.pitch_rad = (-90.0 + 2.0 * k as f64).to_radians();
+                    a.pitch_rad = (-90.0 * turns as f64 + 2.0 * k as f64).to_radians();
                     (a.pitch_rad, sc.score(&a))
                 })
                 .collect();
@@ -505,7 +517,12 @@ pub mod refine {
                     }
                 }
             }
-            best.pitch_rad = wrap_half_turn(best.pitch_rad);
+            best.pitch_rad = if self.prob.symmetric() {
+                wrap_half_turn(best.pitch_rad)
+            } else {
+                // a whole-turn angle: the plate's leading side matters
+                wrap_half_turn(0.5 * best.pitch_rad) * 2.0
+            };
             (best, best_s)
         }
     }
@@ -537,6 +554,68 @@ pub mod refine {
     #[cfg(test)]
     mod tests {
         use super::*;
+
+        /// The plate outline of a chord split 0.349 ahead of the span line: its area is the
+        /// planform's beyond the root cut (the chord integrated on its own, by the
+        /// midpoint rule on 20000 cells), and its centroid lies (f - 1/2) int c^2 / int c
+        /// along the chord axis, the centroid of strips of chord c each offset by
+        /// (f - 1/2) c. The outline replaces the chord curve by straight segments between
+        /// 24 stations, whose sagitta the module bounds by 1e-3 R (a tenth of a pixel at
+        /// 100 px per wing length): the area may be short by up to that times the two
+        /// edges' length (0.7 R each), and the centroid off by up to the bound itself.
+        #[test]
+        fn off_centre_outline_keeps_area_and_moves_centroid() {
+            let m = crate::synth::ModelInsect::drosophila();
+            let chord = m.chord_table();
+            let targets = Targets::new(&[], &[]);
+            let f = 0.349;
+            let prob = PlateProblem {
+                cams: &[],
+                sats: &[],
+                targets: &targets,
+                stroke_plane: Matrix3::identity(),
+                hinge_m: Vector3::zeros(),
+                side: Side::Right,
+                chord: &chord,
+                wing_length_m: m.wing_length_m,
+                r_min_frac: 0.3,
+                chord_ahead_fraction: f,
+            };
+            let o = prob.outline();
+            let n = o.len();
+            let (mut a2, mut cy) = (0.0, 0.0);
+            for i in 0..n {
+                let (p, q) = (o[i], o[(i + 1) % n]);
+                let cr = p.0 * q.1 - q.0 * p.1;
+                a2 += cr;
+                cy += (p.1 + q.1) * cr;
+            }
+            let area = 0.5 * a2.abs();
+            let centroid = cy / (3.0 * a2);
+            let r = m.wing_length_m;
+            let cells = 20000;
+            let (mut ic, mut ic2) = (0.0, 0.0);
+            for k in 0..cells {
+                let x = 0.3 * r + 0.7 * r * (k as f64 + 0.5) / cells as f64;
+                let c = chord.chord_m(x / r);
+                ic += c * 0.7 * r / cells as f64;
+                ic2 += c * c * 0.7 * r / cells as f64;
+            }
+            let sagitta = 1e-3 * r;
+            assert!(
+                (area - ic).abs() < sagitta * 2.0 * 0.7 * r,
+                "area {area} against {ic}"
+            );
+            let want = (f - 0.5) * ic2 / ic;
+            assert!(
+                (centroid - want).abs() < sagitta,
+                "centroid {centroid} against {want}"
+            );
+            assert!(
+                want < -0.1 * m.mean_chord_m,
+                "the test needs an off-centre plate"
+            );
+        }
 
         /// The row spans of a rasterized triangle hold every pixel it overlaps and no
         /// pixel it misses: checked against a dense point sampling of the triangle (every

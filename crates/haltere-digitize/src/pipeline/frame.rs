@@ -99,6 +99,7 @@ pub(super) struct WingContext {
     pub(super) side: Side,
     pub(super) wing_length_m: f64,
     pub(super) r_min_frac: f64,
+    pub(super) chord_ahead_fraction: f64,
 }
 
 /// One frame's fit: the record, each wing's candidates and refinement context.
@@ -125,6 +126,7 @@ impl WingContext {
             chord,
             wing_length_m: self.wing_length_m,
             r_min_frac: self.r_min_frac,
+            chord_ahead_fraction: self.chord_ahead_fraction,
         }
     }
 }
@@ -179,6 +181,7 @@ pub(super) fn fit_frame(
             side: *side,
             wing_length_m: m.wing_length_m,
             r_min_frac: p.outboard_min_m / m.wing_length_m,
+            chord_ahead_fraction: p.chord_ahead_fraction,
         };
         // A wing whose hull is too thin for a plane (edge-on, and partly lost to blur in a
         // view) has no candidates of its own; the exchange with the neighbouring frames
@@ -186,6 +189,9 @@ pub(super) fn fit_frame(
         if let Some(a) = hull_angles {
             cands[k] = ctx.problem(cams, &carved.sats, chord).refine(a);
             wings[k] = cands[k].first().map_or(a, |c| c.0);
+            if p.chord_ahead_fraction != 0.5 {
+                wings[k].pitch_rad = crate::angles::wrap_half_turn(wings[k].pitch_rad);
+            }
         }
         context[k] = Some(ctx);
     }

@@ -377,5 +377,15 @@ where
         }
         i = j;
     }
-    (ok.into_iter().map(|r| r.0).collect(), bad)
+    // A plate off-centre on its span line has a whole-turn pitch (its leading side); the
+    // records give the plane's, as the hull fit and the truth files do.
+    let half_turn = |mut r: AngleRecord| {
+        if p.chord_ahead_fraction != 0.5 {
+            for w in &mut r.wings {
+                w.pitch_rad = crate::angles::wrap_half_turn(w.pitch_rad);
+            }
+        }
+        r
+    };
+    (ok.into_iter().map(|r| half_turn(r.0)).collect(), bad)
 }

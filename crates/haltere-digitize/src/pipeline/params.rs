@@ -3,6 +3,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use crate::DigitizeError;
 use crate::body_fit::BodyFitParams;
 use crate::carve::CarveParams;
 use crate::segment::SegmentParams;
@@ -37,6 +38,16 @@ pub struct DigitizeParams {
     /// voxel template fit, when set.
     #[serde(default)]
     pub body_fit: Option<BodyFitParams>,
+    /// Fraction of the wing's local chord ahead of its hinge-to-tip line (the leading
+    /// edge's side), as measured on the wing, in (0, 1); 0.5 centres the plate on the line.
+    /// Stroke and deviation are the angles of that line, so a plate centred on it where
+    /// the wing lies mostly behind it turns the line toward the trailing edge.
+    #[serde(default = "centred")]
+    pub chord_ahead_fraction: f64,
+}
+
+fn centred() -> f64 {
+    0.5
 }
 
 impl DigitizeParams {
@@ -71,7 +82,25 @@ impl DigitizeParams {
             body_to_stroke_plane_rad: m.body_to_stroke_plane_rad(),
             morphology: Some(m.clone()),
             body_fit: Some(BodyFitParams::for_voxel(voxel_m)),
+            chord_ahead_fraction: 0.5,
         }
+    }
+
+    /// These settings with the wing plate's chord split `fraction` ahead of the
+    /// hinge-to-tip line (see [`DigitizeParams::chord_ahead_fraction`]).
+    ///
+    /// # Errors
+    /// A fraction outside (0, 1), named.
+    pub fn with_chord_ahead_fraction(mut self, fraction: f64) -> Result<Self, DigitizeError> {
+        if !(fraction > 0.0 && fraction < 1.0) {
+            return Err(DigitizeError::BadParameter {
+                name: "chord_ahead_fraction",
+                value: fraction,
+                allowed: "(0, 1)",
+            });
+        }
+        self.chord_ahead_fraction = fraction;
+        Ok(self)
     }
 }
 
@@ -81,4 +110,27 @@ impl DigitizeParams {
 pub(super) fn min_wing_voxels(wing_length_m: f64, voxel_m: f64) -> usize {
     let fine = wing_length_m / 100.0;
     (20.0 * (fine / voxel_m).powi(3)).round().max(8.0) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chord split outside (0, 1) is refused, naming the parameter and the value.
+    #[test]
+    fn chord_split_out_of_range_is_named() {
+        let p = DigitizeParams::for_model(&ModelInsect::drosophila(), 4e-5);
+        assert_eq!(p.chord_ahead_fraction, 0.5);
+        let e = p
+            .clone()
+            .with_chord_ahead_fraction(1.2)
+            .expect_err("out of range")
+            .to_string();
+        assert!(
+            e.contains("chord_ahead_fraction") && e.contains("1.2"),
+            "{e}"
+        );
+        let ok = p.with_chord_ahead_fraction(0.35).expect("in range");
+        assert_eq!(ok.chord_ahead_fraction, 0.35);
+    }
 }
