@@ -231,6 +231,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             frame: i,
             t_s: i as f64 / FRAME_RATE_HZ,
             wings: row.pose.wing_angles(model.body_to_stroke_plane_rad()),
+            pitch_weak: [false; 2],
         });
     }
     eprintln!(
@@ -310,6 +311,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     for (k, v) in &s.per_angle_deg {
         println!("  {k:<16} {v:6.2} deg");
+    }
+    // Pitch with and without the frames the digitizer flags as weak (edge-on in a view, or
+    // two planes fitting alike)
+    for (w, side) in ["right", "left"].iter().enumerate() {
+        let (mut all, mut strong, mut n_weak) = (Vec::new(), Vec::new(), 0);
+        for r in &records {
+            let t = &truth[r.frame];
+            let e = wrap_half_turn(r.wings[w].pitch_rad - t.wings[w].pitch_rad)
+                .to_degrees()
+                .abs();
+            all.push(e);
+            if r.pitch_weak[w] {
+                n_weak += 1;
+            } else {
+                strong.push(e);
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        println!(
+            "  {side:<5} pitch: MAE {:.2} deg over all {} frames, {:.2} deg over the {} not flagged weak ({n_weak} weak)",
+            mean(&all),
+            all.len(),
+            mean(&strong),
+            strong.len()
+        );
     }
     // Median and 90th percentile per angle: a few frames with the wing edge-on or behind
     // the body dominate some means.

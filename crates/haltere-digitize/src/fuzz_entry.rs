@@ -71,6 +71,7 @@ pub fn angles_csv(data: &[u8]) {
     assert_eq!(back.len(), recs.len());
     for (a, b) in recs.iter().zip(&back) {
         assert_eq!(a.frame, b.frame);
+        assert_eq!(a.pitch_weak, b.pitch_weak, "{a:?} vs {b:?}");
         assert!(close(a.t_s, b.t_s, 0.0), "{a:?} vs {b:?}");
         for (x, y) in a.wings.iter().zip(&b.wings) {
             for (p, q) in [

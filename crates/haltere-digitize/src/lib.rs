@@ -2,9 +2,15 @@
 //!
 //! The measurement path: calibrated cameras ([`camera`], fitted to 3D-2D point
 //! correspondences by [`calibrate`]) and silhouettes ([`silhouette`]) give
-//! a visual hull by voxel carving ([`carve`]); the hull is split into body and two wings
-//! ([`segment`]); each wing is fitted with a least-squares plane ([`wing_fit`], eq 2.1) and
-//! turned into stroke, deviation and pitch angles in the stroke-plane frame ([`angles`]).
+//! a visual hull by voxel carving ([`carve`]); the body template is placed in the hull and
+//! refined against the silhouettes ([`body_fit`]); the hull is split into body and two
+//! wings ([`segment`]); each wing is fitted with a least-squares plane ([`wing_fit`], eq
+//! 2.1), refined as a plate against the silhouettes, and turned into stroke, deviation and
+//! pitch angles in the stroke-plane frame ([`angles`]). The morphology the reconstruction
+//! uses is the prior's, never the images': the body template and wing planform of a
+//! [`synth::ModelInsect`], the hinge stated as a measurement on the body
+//! ([`synth::HingeMeasure`]) and the wing's chord split about its span line
+//! ([`pipeline::DigitizeParams::chord_ahead_fraction`]).
 //! Repeated wingbeats are reduced by time-synchronous averaging ([`tsa`]) and fitted with the
 //! kinematic programs of eq 2.2, the tanh square wave and eq 2.3 ([`curve_fit`]). A renderer
 //! of a model insect ([`synth`]) scores the whole path against known angles, as the

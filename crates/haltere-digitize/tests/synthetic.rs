@@ -55,6 +55,7 @@ fn run_with_window(
                     case.kin.angles(Side::Right, t),
                     case.kin.angles(Side::Left, t),
                 ],
+                pitch_weak: [false; 2],
             }
         })
         .collect();

@@ -234,6 +234,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
             frame: i,
             t_s: t,
             wings: f.truth,
+            pitch_weak: [false; 2],
         });
         bar.inc(1);
     }
@@ -378,6 +379,7 @@ fn synth_mesh(a: &SynthArgs, model: &ModelInsect) -> Result<()> {
             frame: i,
             t_s: t,
             wings: row.pose.wing_angles(chi_beta),
+            pitch_weak: [false; 2],
         });
         body.push((i, t, *row));
         bar.inc(1);

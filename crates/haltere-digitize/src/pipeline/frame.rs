@@ -196,7 +196,12 @@ pub(super) fn fit_frame(
         context[k] = Some(ctx);
     }
     Ok(FrameFit {
-        record: AngleRecord { frame, t_s, wings },
+        record: AngleRecord {
+            frame,
+            t_s,
+            wings,
+            pitch_weak: [false; 2],
+        },
         cands,
         context,
     })

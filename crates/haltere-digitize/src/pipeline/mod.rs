@@ -232,6 +232,20 @@ where
         .collect()
 }
 
+/// Whether a wing's pitch is weakly determined: a second candidate plane scores within the
+/// continuity tolerance of the best, so the choice between them was continuity's, not the
+/// silhouettes'. (A plate nearly edge-on in a view, judged from the fitted pose, was tried
+/// as a second sign and dropped: on the flycity rig the frames it flagged had no larger
+/// pitch error than the rest.)
+fn pitch_weak(cands: &Candidates) -> bool {
+    let best = cands.iter().map(|c| c.1).fold(f64::MIN, f64::max);
+    cands
+        .iter()
+        .filter(|c| c.1 >= best - CONTINUITY_TOLERANCE)
+        .count()
+        > 1
+}
+
 /// Digitizes frames `0..n`, getting each frame's masks from `masks(i)`. Two passes, each
 /// parallel over frames: carving and an unconstrained body estimate, then segmentation and
 /// fits with the body axis smoothed over `body_window_frames` (about one wingbeat).
@@ -325,11 +339,13 @@ where
                 f.1 = None;
             }
         }
-        ok.extend(
-            fits.into_iter()
-                .filter_map(|f| f.1)
-                .map(|f| (f.record, f.cands)),
-        );
+        ok.extend(fits.into_iter().filter_map(|f| f.1).map(|f| {
+            let geometry = f.context.each_ref().map(|c| {
+                c.as_ref()
+                    .map(|c| (c.stroke_plane, c.hinge_m, c.wing_length_m))
+            });
+            (f.record, f.cands, geometry)
+        }));
         start = end;
     }
     // Frames where a wing's best plate explains the silhouettes far worse than in the
@@ -376,6 +392,11 @@ where
             }
         }
         i = j;
+    }
+    for r in &mut ok {
+        for k in 0..2 {
+            r.0.pitch_weak[k] = pitch_weak(&r.1[k]);
+        }
     }
     // A plate off-centre on its span line has a whole-turn pitch (its leading side); the
     // records give the plane's, as the hull fit and the truth files do.
