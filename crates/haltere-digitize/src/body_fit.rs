@@ -8,9 +8,9 @@
 //! voxels) and fattened where the views do not cut it; the silhouettes are the data at the
 //! pixel. An ellipsoid projects to an ellipse exactly (the image of a dual quadric
 //! `Q*` under a 3x4 projection `P` is the dual conic `P Q* P^T`; Hartley and Zisserman
-//! 2004, *Multiple View Geometry*, sec 8.3 and result 8.9), so the template's outline in a
-//! view is the part of each ellipse's boundary not inside another's. Each view's
-//! silhouette is turned into a signed distance to its edge (exact Euclidean distance
+//! 2004, *Multiple View Geometry in Computer Vision*, 2nd ed., ch. 8), so the template's
+//! outline in a view is the part of each ellipse's boundary not inside another's. Each
+//! view's silhouette is turned into a signed distance to its edge (exact Euclidean distance
 //! transform, Felzenszwalb and Huttenlocher 2012, Theory of Computing 8:415), and the cost
 //! of a pose is the mean truncated square of that distance over the outline points in all
 //! views. Truncation makes the cost blind to stretches of the outline the wings cover
