@@ -287,6 +287,37 @@ fn mesh_fly_in_an_oblique_rig_is_digitized_or_reported() {
             );
         }
     }
+    // The stated morphology is range-checked, the value and the parameter named.
+    let base_args = [
+        "digitize",
+        "--views",
+        &p(&seq),
+        "--calibration",
+        &p(&seq.join("calibration.csv")),
+        "--vehicle",
+        &p(&dir.join("hydei.toml")),
+        "--frame-rate-hz",
+        "7500",
+        "--forward-hint",
+        "-1,1,0",
+        "--up-hint",
+        "0,0,1",
+        "--force",
+        "-o",
+        &p(&dir.join("angles_bad.csv")),
+    ];
+    for (flag, value, named) in [
+        ("--hinge", "0.4,-0.1,0.1", "lateral"),
+        ("--chord-ahead-fraction", "1.5", "chord_ahead_fraction"),
+    ] {
+        let mut args = base_args.to_vec();
+        args.extend([flag, value]);
+        let (ok, _, err) = haltere(&args);
+        assert!(
+            !ok && err.contains(named) && err.contains(&value[value.len() - 3..]),
+            "{err}"
+        );
+    }
     let (ok, stdout, err) = haltere(&[
         "digitize",
         "score",

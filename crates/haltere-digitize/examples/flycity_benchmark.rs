@@ -18,11 +18,13 @@
 //! is in each view (diagnostics of the error, from the truth; nothing the digitizer uses).
 //!
 //! `FLYCITY_DIR` holds `calibration.csv` (DLTdv layout, metres, haltere pixels),
-//! `cam1..cam3/background.png` and `manual_fit.csv` (`manual_*` poses). Printed: the mean
-//! absolute error of each wing angle per wing, the body-axis error of the per-frame body
-//! template estimate, the frames skipped with their reasons, and the digitizer's frames per
-//! second (masks in memory; rendering, decoding and thresholding not counted) on the rayon
-//! pool (set `RAYON_NUM_THREADS=1` for the per-core figure).
+//! `cam1..cam3/background.png`, `manual_fit.csv` (`manual_*` poses) and
+//! `model_parameters.json` (the fly's morphology). Printed: the mean absolute error of each
+//! wing angle per wing, pitch with and without the frames flagged weak, the frames skipped
+//! with their reasons, the body-axis error of the per-frame voxel template estimate, of
+//! the same refined on the silhouettes and of the track the digitizer uses, and the
+//! digitizer's frames per second (masks in memory; rendering, decoding and thresholding
+//! not counted) on the rayon pool (set `RAYON_NUM_THREADS=1` for the per-core figure).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -6,7 +6,9 @@
 //! of the body centroid from the wing candidates, and the candidates are split into right
 //! and left wings by iterative distance minimisation (two-means), seeded on either side of
 //! the body or from the previous frame's wing centroids, so left/right identity is kept.
-//! Body centroid and long axis come from a principal component analysis of the body voxels.
+//! The body pose is the body template's placement in the hull (or the pose given, smoothed
+//! over neighbouring frames and refined on the silhouettes, see [`crate::body_fit`]); its
+//! frame keeps zero roll about the long axis relative to the up hint.
 
 use std::collections::HashMap;
 

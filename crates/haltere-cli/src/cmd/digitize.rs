@@ -85,6 +85,14 @@ struct RunArgs {
     /// 0,0,-1 for the synthetic z-down rig, 0,0,1 for a z-up rig).
     #[arg(long, default_value = "0,0,-1", value_parser = vec3, allow_hyphen_values = true)]
     up_hint: [f64; 3],
+    /// The wing hinge as measured on the animal, in body lengths: behind the head tip,
+    /// to the side, above the long axis (default: the body template's).
+    #[arg(long, value_parser = three_numbers, allow_hyphen_values = true)]
+    hinge: Option<[f64; 3]>,
+    /// Fraction of the wing's chord ahead of its hinge-to-tip line, in (0, 1) (default:
+    /// 0.5, the plate centred on the line).
+    #[arg(long)]
+    chord_ahead_fraction: Option<f64>,
     /// Output angles CSV.
     #[arg(short = 'o', long)]
     output: Option<PathBuf>,
@@ -178,6 +186,18 @@ fn vec3(text: &str) -> Result<[f64; 3], String> {
         _ => Err(format!(
             "{text:?}: a direction is x,y,z, three finite numbers not all zero"
         )),
+    }
+}
+
+/// Three comma-separated finite numbers (ranges are checked where they are used).
+fn three_numbers(text: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|e| format!("{s:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("{text:?}: three finite numbers, comma-separated")),
     }
 }
 
@@ -420,6 +440,14 @@ fn digitize(a: &RunArgs) -> Result<()> {
         roi: a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]),
         forward_hint: a.forward_hint,
         up_hint: a.up_hint,
+        hinge: a
+            .hinge
+            .map(|[b, l, d]| haltere::digitize::synth::HingeMeasure {
+                behind_head_tip: b,
+                lateral: l,
+                dorsal: d,
+            }),
+        chord_ahead_fraction: a.chord_ahead_fraction,
     };
     let bar = indicatif::ProgressBar::no_length();
     let d = digitize_views(&request, &|| bar.inc(1))?;

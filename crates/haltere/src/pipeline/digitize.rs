@@ -39,6 +39,13 @@ pub struct DigitizeRequest {
     /// World up, against gravity: the body is taken with zero roll relative to it
     /// (`[0, 0, -1]` for a z-down world, `[0, 0, 1]` for a z-up rig).
     pub up_hint: [f64; 3],
+    /// The wing hinge as measured on the animal, in body lengths (see
+    /// [`haltere_digitize::synth::HingeMeasure`]); `None` keeps the body template's.
+    pub hinge: Option<haltere_digitize::synth::HingeMeasure>,
+    /// Fraction of the wing's chord ahead of its hinge-to-tip line, in (0, 1) (see
+    /// [`haltere_digitize::pipeline::DigitizeParams::chord_ahead_fraction`]); `None`
+    /// centres the plate (0.5).
+    pub chord_ahead_fraction: Option<f64>,
 }
 
 /// A digitized sequence.
@@ -107,6 +114,10 @@ pub fn digitize_views(req: &DigitizeRequest, progress: &(dyn Fn() + Sync)) -> Re
         );
     }
     let model = crate::bridge::model_insect(&Vehicle::load(&req.vehicle)?)?;
+    let model = match &req.hinge {
+        Some(h) => model.with_hinge(h)?,
+        None => model,
+    };
     let (views, cal) = (&req.views, &req.calibration);
     let dlt = read_dlt_csv(
         &std::fs::read_to_string(cal).with_context(|| format!("reading {}", cal.display()))?,
@@ -170,6 +181,9 @@ pub fn digitize_views(req: &DigitizeRequest, progress: &(dyn Fn() + Sync)) -> Re
         }
     };
     let mut p = DigitizeParams::for_model(&model, voxel_m);
+    if let Some(f) = req.chord_ahead_fraction {
+        p = p.with_chord_ahead_fraction(f)?;
+    }
     p.segment.forward_hint = fwd.normalize().into();
     p.segment.up_hint = up.normalize().into();
     p.segment.right_hint = right.normalize().into();
