@@ -467,6 +467,15 @@ fn digitize(a: &RunArgs) -> Result<()> {
         d.voxel_m * 1e6,
         out.display()
     );
+    let weak: [usize; 2] =
+        std::array::from_fn(|k| d.records.iter().filter(|r| r.pitch_weak[k]).count());
+    if weak.iter().any(|&n| n > 0) {
+        println!(
+            "pitch weak (two planes fit alike; marked in the angles file): right wing in {} \
+             frames, left wing in {}",
+            weak[0], weak[1]
+        );
+    }
     Ok(())
 }
 
