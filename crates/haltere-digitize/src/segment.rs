@@ -6,7 +6,9 @@
 //! of the body centroid from the wing candidates, and the candidates are split into right
 //! and left wings by iterative distance minimisation (two-means), seeded on either side of
 //! the body or from the previous frame's wing centroids, so left/right identity is kept.
-//! Body centroid and long axis come from a principal component analysis of the body voxels.
+//! The body pose is the body template's placement in the hull (or the pose given, smoothed
+//! over neighbouring frames and refined on the silhouettes, see [`crate::body_fit`]); its
+//! frame keeps zero roll about the long axis relative to the up hint.
 
 use std::collections::HashMap;
 
@@ -263,7 +265,7 @@ fn scaled_points(ells: &[Ellipsoid], step: f64, scale: f64) -> Vec<Vector3<f64>>
 /// Body frame with long axis `d` and zero roll about it: the right axis level, `d x up`
 /// (so the down axis `d x right` has no component out of the vertical plane through `d`);
 /// a vertical axis takes the right axis `d x x`.
-fn frame_from_axis(d: &Vector3<f64>, up: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn frame_from_axis(d: &Vector3<f64>, up: &Vector3<f64>) -> Matrix3<f64> {
     let r = d.cross(up);
     let r = if r.norm() > 1e-9 {
         r.normalize()
@@ -760,13 +762,12 @@ fn segment_impl(
         wings.swap(0, 1);
         cent.swap(0, 1);
     }
-    let lat = cent[0] - cent[1];
-    let lat = lat - fwd * fwd.dot(&lat);
-    let right = if lat.norm() > 1e-12 {
-        lat.normalize()
-    } else {
-        r0
-    };
+    // The body frame keeps the template's: zero roll about the long axis relative to the
+    // up hint. (The lateral direction between the wing groups' centroids, used before,
+    // tilts with every difference between the two wings' deviation: on the flycity rig,
+    // whose fly does not roll, it rolled the frame enough to put a -6.8 deg offset on the
+    // left wing's deviation against -1.5 deg on the right's.)
+    let right: Vector3<f64> = bframe.column(1).into();
     let down = fwd.cross(&right);
     Ok(Segmentation {
         body,

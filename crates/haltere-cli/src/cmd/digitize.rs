@@ -85,6 +85,14 @@ struct RunArgs {
     /// 0,0,-1 for the synthetic z-down rig, 0,0,1 for a z-up rig).
     #[arg(long, default_value = "0,0,-1", value_parser = vec3, allow_hyphen_values = true)]
     up_hint: [f64; 3],
+    /// The wing hinge as measured on the animal, in body lengths: behind the head tip,
+    /// to the side, above the long axis (default: the body template's).
+    #[arg(long, value_parser = three_numbers, allow_hyphen_values = true)]
+    hinge: Option<[f64; 3]>,
+    /// Fraction of the wing's chord ahead of its hinge-to-tip line, in (0, 1) (default:
+    /// 0.5, the plate centred on the line).
+    #[arg(long)]
+    chord_ahead_fraction: Option<f64>,
     /// Output angles CSV.
     #[arg(short = 'o', long)]
     output: Option<PathBuf>,
@@ -181,6 +189,18 @@ fn vec3(text: &str) -> Result<[f64; 3], String> {
     }
 }
 
+/// Three comma-separated finite numbers (ranges are checked where they are used).
+fn three_numbers(text: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|e| format!("{s:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("{text:?}: three finite numbers, comma-separated")),
+    }
+}
+
 /// Runs `haltere digitize`.
 pub fn run(args: &Args) -> Result<()> {
     match &args.sub {
@@ -234,6 +254,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
             frame: i,
             t_s: t,
             wings: f.truth,
+            pitch_weak: [false; 2],
         });
         bar.inc(1);
     }
@@ -378,6 +399,7 @@ fn synth_mesh(a: &SynthArgs, model: &ModelInsect) -> Result<()> {
             frame: i,
             t_s: t,
             wings: row.pose.wing_angles(chi_beta),
+            pitch_weak: [false; 2],
         });
         body.push((i, t, *row));
         bar.inc(1);
@@ -418,6 +440,14 @@ fn digitize(a: &RunArgs) -> Result<()> {
         roi: a.roi.as_ref().map(|r| [r[0], r[1], r[2], r[3]]),
         forward_hint: a.forward_hint,
         up_hint: a.up_hint,
+        hinge: a
+            .hinge
+            .map(|[b, l, d]| haltere::digitize::synth::HingeMeasure {
+                behind_head_tip: b,
+                lateral: l,
+                dorsal: d,
+            }),
+        chord_ahead_fraction: a.chord_ahead_fraction,
     };
     let bar = indicatif::ProgressBar::no_length();
     let d = digitize_views(&request, &|| bar.inc(1))?;
@@ -437,6 +467,15 @@ fn digitize(a: &RunArgs) -> Result<()> {
         d.voxel_m * 1e6,
         out.display()
     );
+    let weak: [usize; 2] =
+        std::array::from_fn(|k| d.records.iter().filter(|r| r.pitch_weak[k]).count());
+    if weak.iter().any(|&n| n > 0) {
+        println!(
+            "pitch weak (two planes fit alike; marked in the angles file): right wing in {} \
+             frames, left wing in {}",
+            weak[0], weak[1]
+        );
+    }
     Ok(())
 }
 

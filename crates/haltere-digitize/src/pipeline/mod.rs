@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::DigitizeError;
 use crate::angles::Side;
+use crate::body_fit::{BodyFit, BodyFitParams, BodySilhouettes};
 use crate::camera::Camera;
 use crate::segment::body_estimate;
 use crate::silhouette::{Integral, Mask};
@@ -42,15 +43,22 @@ pub const SEED_BLOCK_FRAMES: usize = 8;
 /// frame gives 0.74 deg.) A divisor of [`SEED_BLOCK_FRAMES`].
 pub const BODY_STRIDE: usize = 2;
 
+/// Estimates whose axis is further than this from the mean of the estimates around them
+/// are left out of the smoothed pose (0.175 rad, 10 deg: several times the scatter of good
+/// estimates, 1-3 deg, and well under the 40-80 deg of a template fit misled by the wings).
+const OUTLIER_AXIS_RAD: f64 = 0.175;
+
 /// One frame's unconstrained body estimate: origin, long axis, template fill.
 type BodyEstimate = (Vector3<f64>, Vector3<f64>, f64);
 
 /// Body (origin, long axis) per frame from the frames around it. Within `half_window`
 /// frames, the frames whose template is wholly filled (fill at least the window's best less
-/// 0.5 %) are the ones where the wings are clear of the body; their axes are averaged
-/// (sign-aligned) and their origins fitted by a straight line in time (steady flight over a
-/// wingbeat), evaluated at the frame (or at the nearest of those frames, if it lies beyond
-/// them).
+/// 0.5 %) are the ones where the wings are clear of the body; those whose axis lies within
+/// [`OUTLIER_AXIS_RAD`] of their mean (sign-aligned) are kept, and their origins and axes
+/// fitted by straight lines in time (steady flight and turning over a wingbeat), evaluated
+/// at the frame (or at the nearest of those frames, if it lies beyond them). (An axis
+/// averaged over the window instead lags a turning body: on the flycity rig the track was
+/// 2.3 deg off against 1.0 deg for the per-frame silhouette fits' median.)
 fn smoothed_poses(
     first: &[Option<BodyEstimate>],
     half_window: usize,
@@ -65,32 +73,177 @@ fn smoothed_poses(
             let top = win.iter().map(|w| w.3).fold(f64::MIN, f64::max);
             let good: Vec<_> = win.iter().filter(|w| w.3 >= top - 0.005).collect();
             let r = good.first()?.2;
-            let axis: Vector3<f64> = good
+            let aligned = |a: Vector3<f64>| if a.dot(&r) < 0.0 { -a } else { a };
+            let mean_axis: Vector3<f64> = good.iter().map(|w| aligned(w.2)).sum();
+            let mean_axis = mean_axis.normalize();
+            // estimates turned far from the window's mean axis (a template fit misled
+            // where the wings merge with the body) are left out
+            let kept: Vec<_> = good
                 .iter()
-                .map(|w| if w.2.dot(&r) < 0.0 { -w.2 } else { w.2 })
-                .sum();
+                .copied()
+                .filter(|w| aligned(w.2).angle(&mean_axis) < OUTLIER_AXIS_RAD)
+                .collect();
+            let good = if kept.is_empty() { good } else { kept };
             let n = good.len() as f64;
             let tm = good.iter().map(|w| w.0).sum::<f64>() / n;
             let om = good.iter().map(|w| w.1).sum::<Vector3<f64>>() / n;
+            let am = good.iter().map(|w| aligned(w.2)).sum::<Vector3<f64>>() / n;
             let stt = good.iter().map(|w| (w.0 - tm).powi(2)).sum::<f64>();
             // the line is evaluated at the frame, or at the nearest estimate's time when the
             // frame lies beyond them (near either end of the sequence): a slope fitted to
             // a few estimates on one side is not extrapolated
             let t_lo = good.iter().map(|w| w.0).fold(f64::MAX, f64::min);
             let t_hi = good.iter().map(|w| w.0).fold(f64::MIN, f64::max);
-            let origin = if stt > 0.0 {
+            let at = 0.0f64.clamp(t_lo, t_hi) - tm;
+            let (origin, axis) = if stt > 0.0 {
                 let slope = good
                     .iter()
                     .map(|w| (w.1 - om) * (w.0 - tm))
                     .sum::<Vector3<f64>>()
                     / stt;
-                om + slope * (0.0f64.clamp(t_lo, t_hi) - tm)
+                let a_slope = good
+                    .iter()
+                    .map(|w| (aligned(w.2) - am) * (w.0 - tm))
+                    .sum::<Vector3<f64>>()
+                    / stt;
+                (om + slope * at, am + a_slope * at)
             } else {
-                om
+                (om, am)
             };
             Some((origin, axis.normalize()))
         })
         .collect()
+}
+
+/// Unconstrained body estimates of frames `have..hi` (every [`BODY_STRIDE`]-th; `None` for
+/// the others and for frames that failed), whose hulls are `hulls[have - lo..hi - lo]`.
+/// In parallel blocks of consecutive frames aligned on multiples of [`SEED_BLOCK_FRAMES`]
+/// (so a frame's estimate does not depend on where the chunks fall): the first estimate of
+/// a block (or one after a failure) gets the full search, the others a local search seeded
+/// from the estimate before (see `segment_seeded`); `carried_seed` is the estimate before
+/// `have`, for a block that starts mid-way. Each estimate is then refined against the
+/// silhouettes when `p.body_fit` is set (see [`crate::body_fit`]); the fill stays the
+/// voxel template's.
+fn body_estimates(
+    cams: &[Camera],
+    hulls: &[Result<Carved, DigitizeError>],
+    lo: usize,
+    have: usize,
+    hi: usize,
+    carried_seed: Option<BodyEstimate>,
+    p: &DigitizeParams,
+) -> Vec<Option<BodyEstimate>> {
+    let blocks: Vec<(usize, usize)> = {
+        let mut b = Vec::new();
+        let mut s = have;
+        while s < hi {
+            let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
+            b.push((s, e));
+            s = e;
+        }
+        b
+    };
+    let est: Vec<Option<BodyEstimate>> = blocks
+        .into_par_iter()
+        .flat_map_iter(|(s, e)| {
+            let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
+                None
+            } else {
+                carried_seed
+            };
+            let mut out = Vec::with_capacity(e - s);
+            for i in s..e {
+                if i % BODY_STRIDE != 0 {
+                    out.push(None);
+                    continue;
+                }
+                let est = hulls[i - lo].as_ref().ok().and_then(|c| {
+                    let seed = prev.map(|(o, a, f)| ((o, a), f));
+                    let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
+                    Some((o, b.column(0).into(), f))
+                });
+                prev = est;
+                out.push(est);
+            }
+            out
+        })
+        .collect();
+    let Some(bf) = &p.body_fit else {
+        return est;
+    };
+    est.into_par_iter()
+        .enumerate()
+        .map(|(j, e)| {
+            let (o, a, f) = e?;
+            let c = hulls[have + j - lo].as_ref().ok()?;
+            let r = refine_body(cams, &c.sats, p, bf, &o, &a);
+            Some((r.origin_m, r.axis, f))
+        })
+        .collect()
+}
+
+/// The body pose (`origin`, `axis`) refined against one frame's silhouettes (their
+/// summed-area tables `sats`), see [`crate::body_fit`].
+pub fn refine_body(
+    cams: &[Camera],
+    sats: &[Integral],
+    p: &DigitizeParams,
+    bf: &BodyFitParams,
+    origin: &Vector3<f64>,
+    axis: &Vector3<f64>,
+) -> BodyFit {
+    // the first stage's truncation, twice: where the outline may go while the fit moves
+    let margin = 2.0 * bf.truncation_px[0] + 2.0;
+    let s = BodySilhouettes::new(
+        cams,
+        sats,
+        &p.segment.body_ellipsoids,
+        p.segment.up(),
+        origin,
+        axis,
+        margin,
+    );
+    s.fit(origin, axis, bf)
+}
+
+/// The body (origin, long axis toward `forward_hint`) per frame that
+/// [`digitize_sequence`] digitizes frames `0..n` with: the per-frame estimates of
+/// `body_estimates` smoothed over `body_window_frames`. All frames are carved at once,
+/// so this is for sequences that fit in memory (evaluation, a short clip).
+pub fn body_track<F>(
+    cams: &[Camera],
+    n: usize,
+    p: &DigitizeParams,
+    body_window_frames: usize,
+    masks: F,
+) -> Vec<Option<(Vector3<f64>, Vector3<f64>)>>
+where
+    F: Fn(usize) -> Result<Vec<Mask>, DigitizeError> + Sync,
+{
+    let hulls: Vec<Result<Carved, DigitizeError>> = (0..n)
+        .into_par_iter()
+        .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i)))
+        .collect();
+    let first = body_estimates(cams, &hulls, 0, 0, n, None, p);
+    let fwd = Vector3::from(p.segment.forward_hint);
+    smoothed_poses(&first, body_window_frames / 2)
+        .into_iter()
+        .map(|x| x.map(|(o, a)| (o, if a.dot(&fwd) < 0.0 { -a } else { a })))
+        .collect()
+}
+
+/// Whether a wing's pitch is weakly determined: a second candidate plane scores within the
+/// continuity tolerance of the best, so the choice between them was continuity's, not the
+/// silhouettes'. (A plate nearly edge-on in a view, judged from the fitted pose, was tried
+/// as a second sign and dropped: on the flycity rig the frames it flagged had no larger
+/// pitch error than the rest.)
+fn pitch_weak(cands: &Candidates) -> bool {
+    let best = cands.iter().map(|c| c.1).fold(f64::MIN, f64::max);
+    cands
+        .iter()
+        .filter(|c| c.1 >= best - CONTINUITY_TOLERANCE)
+        .count()
+        > 1
 }
 
 /// Digitizes frames `0..n`, getting each frame's masks from `masks(i)`. Two passes, each
@@ -136,51 +289,11 @@ where
                 .into_par_iter()
                 .map(|i| masks(i).and_then(|m| carve_frame(cams, &m, p, i))),
         );
-        // Unconstrained body estimates of the new frames (every BODY_STRIDE-th), in
-        // parallel blocks of consecutive frames aligned on multiples of SEED_BLOCK_FRAMES
-        // (so a frame's estimate does not depend on where the chunks fall): the first
-        // estimate of a block (or one after a failure) gets the full search, the others a
-        // local search seeded from the estimate before (see `segment_seeded`); the wing
-        // split waits for the second pass.
-        let blocks: Vec<(usize, usize)> = {
-            let mut b = Vec::new();
-            let mut s = have;
-            while s < hi {
-                let e = ((s / SEED_BLOCK_FRAMES + 1) * SEED_BLOCK_FRAMES).min(hi);
-                b.push((s, e));
-                s = e;
-            }
-            b
-        };
         let carried_seed = (lo..have)
             .rev()
             .find(|f| f % BODY_STRIDE == 0)
             .and_then(|f| first[f - lo]);
-        let new_first: Vec<Option<BodyEstimate>> = blocks
-            .into_par_iter()
-            .flat_map_iter(|(s, e)| {
-                let mut prev = if s % SEED_BLOCK_FRAMES == 0 {
-                    None
-                } else {
-                    carried_seed
-                };
-                let mut out = Vec::with_capacity(e - s);
-                for i in s..e {
-                    if i % BODY_STRIDE != 0 {
-                        out.push(None);
-                        continue;
-                    }
-                    let est = hulls[i - lo].as_ref().ok().and_then(|c| {
-                        let seed = prev.map(|(o, a, f)| ((o, a), f));
-                        let (o, b, f) = body_estimate(&c.hull, &p.segment, seed, i).ok()?;
-                        Some((o, b.column(0).into(), f))
-                    });
-                    prev = est;
-                    out.push(est);
-                }
-                out
-            })
-            .collect();
+        let new_first = body_estimates(cams, &hulls, lo, have, hi, carried_seed, p);
         first.extend(new_first);
         let prior = smoothed_poses(&first, half);
         let fwd_hint = Vector3::from(p.segment.forward_hint);
@@ -226,11 +339,13 @@ where
                 f.1 = None;
             }
         }
-        ok.extend(
-            fits.into_iter()
-                .filter_map(|f| f.1)
-                .map(|f| (f.record, f.cands)),
-        );
+        ok.extend(fits.into_iter().filter_map(|f| f.1).map(|f| {
+            let geometry = f.context.each_ref().map(|c| {
+                c.as_ref()
+                    .map(|c| (c.stroke_plane, c.hinge_m, c.wing_length_m))
+            });
+            (f.record, f.cands, geometry)
+        }));
         start = end;
     }
     // Frames where a wing's best plate explains the silhouettes far worse than in the
@@ -278,5 +393,20 @@ where
         }
         i = j;
     }
-    (ok.into_iter().map(|r| r.0).collect(), bad)
+    for r in &mut ok {
+        for k in 0..2 {
+            r.0.pitch_weak[k] = pitch_weak(&r.1[k]);
+        }
+    }
+    // A plate off-centre on its span line has a whole-turn pitch (its leading side); the
+    // records give the plane's, as the hull fit and the truth files do.
+    let half_turn = |mut r: AngleRecord| {
+        if p.chord_ahead_fraction != 0.5 {
+            for w in &mut r.wings {
+                w.pitch_rad = crate::angles::wrap_half_turn(w.pitch_rad);
+            }
+        }
+        r
+    };
+    (ok.into_iter().map(|r| half_turn(r.0)).collect(), bad)
 }
