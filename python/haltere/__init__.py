@@ -233,6 +233,8 @@ def digitize(
     voxel_m: float | None = None,
     frame_rate_hz: float = 7002.0,
     roi: Sequence[int] | None = None,
+    hinge: Sequence[float] | None = None,
+    chord_ahead_fraction: float | None = None,
 ) -> "pandas.DataFrame":
     """Wing and body angles of every frame of one recording, as ``haltere digitize``.
 
@@ -252,6 +254,12 @@ def digitize(
         Camera frame rate, Hz.
     roi : (col, row, width, height), optional
         Region of interest applied to every view, pixels.
+    hinge : (behind_head_tip, lateral, dorsal), optional
+        The wing hinge as measured on the animal, in body lengths (``--hinge``); default:
+        the body template's.
+    chord_ahead_fraction : float, optional
+        Fraction of the wing's chord ahead of its hinge-to-tip line, in (0, 1)
+        (``--chord-ahead-fraction``); default 0.5.
 
     Returns
     -------
@@ -272,6 +280,8 @@ def digitize(
         voxel_m,
         float(frame_rate_hz),
         None if roi is None else [int(x) for x in roi],
+        None if hinge is None else [float(x) for x in hinge],
+        None if chord_ahead_fraction is None else float(chord_ahead_fraction),
     )
     df = pd.read_csv(io.StringIO(text))
     df.attrs["skipped"] = skipped

@@ -150,6 +150,8 @@ def digitize(
     voxel_m: Optional[float] = None,
     frame_rate_hz: float = 7002.0,
     roi: Optional[Sequence[int]] = None,
+    hinge: Optional[Sequence[float]] = None,
+    chord_ahead_fraction: Optional[float] = None,
 ) -> tuple[str, list[str], float, list[str]]: ...
 def reproduce(
     out_dir: str,

@@ -718,8 +718,12 @@ fn identify<'py>(
 /// Digitizes one recording (`haltere digitize`): a folder of per-camera frame folders and
 /// a DLT calibration CSV; returns the angle CSV text (the columns of
 /// `haltere digitize -o`), the skipped frames' errors and the voxel edge used (m).
+/// `hinge` is the wing hinge measured on the animal in body lengths (behind the head tip,
+/// lateral, dorsal; `haltere digitize --hinge`), `chord_ahead_fraction` the fraction of the
+/// chord ahead of the hinge-to-tip line (`--chord-ahead-fraction`).
 #[pyfunction]
-#[pyo3(signature = (views, calibration, vehicle = "drosophila-male", voxel_m = None, frame_rate_hz = 7002.0, roi = None))]
+#[pyo3(signature = (views, calibration, vehicle = "drosophila-male", voxel_m = None, frame_rate_hz = 7002.0, roi = None, hinge = None, chord_ahead_fraction = None))]
+#[allow(clippy::too_many_arguments)] // one keyword argument per command-line option
 fn digitize(
     py: Python<'_>,
     views: PathBuf,
@@ -728,6 +732,8 @@ fn digitize(
     voxel_m: Option<f64>,
     frame_rate_hz: f64,
     roi: Option<[u32; 4]>,
+    hinge: Option<[f64; 3]>,
+    chord_ahead_fraction: Option<f64>,
 ) -> PyResult<(String, Vec<String>, f64, Vec<String>)> {
     let request = haltere::pipeline::digitize::DigitizeRequest {
         views,
@@ -738,6 +744,12 @@ fn digitize(
         roi,
         forward_hint: [1.0, 0.0, 0.0],
         up_hint: [0.0, 0.0, -1.0],
+        hinge: hinge.map(|[b, l, d]| haltere::digitize::synth::HingeMeasure {
+            behind_head_tip: b,
+            lateral: l,
+            dorsal: d,
+        }),
+        chord_ahead_fraction,
     };
     let d = py
         .detach(|| haltere::pipeline::digitize::digitize_views(&request, &|| ()))

@@ -111,7 +111,8 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         )
         .because(
             "the dissertation evaluates the arm as r_a = 3/4 R; ours is the lift-weighted arm \
-             and the vehicle's hinge offset dz",
+             and the vehicle's hinge offset dz, calibrated to Table 5.1's quasi-steady Mu and \
+             Mq (calibrations/drosophila-male-1-table-5-1.toml), so this row is held out",
         ),
     );
     for (k, x) in [
