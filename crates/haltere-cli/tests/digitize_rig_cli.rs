@@ -210,23 +210,34 @@ fn mesh_fly_in_an_oblique_rig_is_digitized_or_reported() {
     assert!(!ok && err.contains("already exists"), "{err}");
 
     let angles = dir.join("angles.csv");
-    let (ok, stdout, err) = haltere(&[
-        "digitize",
-        "--views",
-        &p(&seq),
-        "--calibration",
-        &p(&seq.join("calibration.csv")),
-        "--vehicle",
-        &p(&dir.join("hydei.toml")),
-        "--frame-rate-hz",
-        "7500",
-        "--forward-hint",
-        "-1,1,0",
-        "--up-hint",
-        "0,0,1",
-        "-o",
-        &p(&angles),
-    ]);
+    // The digitize command on the rendered sequence, writing `out`, with `extra` options.
+    let (views, calibration, vehicle) = (
+        p(&seq),
+        p(&seq.join("calibration.csv")),
+        p(&dir.join("hydei.toml")),
+    );
+    let digitize = |out: &Path, extra: &[&str]| {
+        let out = p(out);
+        let mut args = vec![
+            "digitize",
+            "--views",
+            &views,
+            "--calibration",
+            &calibration,
+            "--vehicle",
+            &vehicle,
+            "--frame-rate-hz",
+            "7500",
+            "--forward-hint",
+            "-1,1,0",
+            "--up-hint",
+            "0,0,1",
+        ];
+        args.extend_from_slice(extra);
+        args.extend(["-o", &out]);
+        haltere(&args)
+    };
+    let (ok, stdout, err) = digitize(&angles, &[]);
     assert!(ok, "{err}");
     // No frame silently filled in: each is in the angles file or reported as skipped.
     let measured =
@@ -288,31 +299,11 @@ fn mesh_fly_in_an_oblique_rig_is_digitized_or_reported() {
         }
     }
     // The stated morphology is range-checked, the value and the parameter named.
-    let base_args = [
-        "digitize",
-        "--views",
-        &p(&seq),
-        "--calibration",
-        &p(&seq.join("calibration.csv")),
-        "--vehicle",
-        &p(&dir.join("hydei.toml")),
-        "--frame-rate-hz",
-        "7500",
-        "--forward-hint",
-        "-1,1,0",
-        "--up-hint",
-        "0,0,1",
-        "--force",
-        "-o",
-        &p(&dir.join("angles_bad.csv")),
-    ];
     for (flag, value, named) in [
         ("--hinge", "0.4,-0.1,0.1", "lateral"),
         ("--chord-ahead-fraction", "1.5", "chord_ahead_fraction"),
     ] {
-        let mut args = base_args.to_vec();
-        args.extend([flag, value]);
-        let (ok, _, err) = haltere(&args);
+        let (ok, _, err) = digitize(&dir.join("angles_bad.csv"), &["--force", flag, value]);
         assert!(
             !ok && err.contains(named) && err.contains(&value[value.len() - 3..]),
             "{err}"

@@ -112,21 +112,15 @@ fn identifies_heave_and_writes_model_and_report() {
         .arg(dir.join("report"))
         .output()
         .expect("run haltere");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON output");
-    for (name, truth) in [("Zw", ZW), ("Z_Phi", ZPHI)] {
-        let p = &v["parameters"][name];
-        let value = p["value"].as_f64().expect("value");
-        let sd = p["cr_percent"].as_f64().expect("cr") / 100.0 * value.abs();
+    let v = json_output(&out);
+    within_3_sd(&v, &[("Zw", ZW), ("Z_Phi", ZPHI)]);
+    for name in ["Zw", "Z_Phi"] {
         assert!(
-            (value - truth).abs() < 3.0 * sd,
-            "{name}: {value} vs {truth} (sd {sd})"
+            v["parameters"][name]["insensitivity_percent"]
+                .as_f64()
+                .expect("ins")
+                > 0.0
         );
-        assert!(p["insensitivity_percent"].as_f64().expect("ins") > 0.0);
     }
     assert!(v["cost"]["average"].as_f64().expect("J") < 25.0);
     assert!(v["cost"]["w/Phi"].as_f64().is_some());
@@ -251,21 +245,8 @@ fn identifies_heave_as_a_transfer_function() {
         .arg("--json")
         .output()
         .expect("run haltere");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON output");
-    for (name, truth) in [("a1", -ZW), ("b1", ZPHI)] {
-        let p = &v["parameters"][name];
-        let value = p["value"].as_f64().expect("value");
-        let sd = p["cr_percent"].as_f64().expect("cr") / 100.0 * value.abs();
-        assert!(
-            (value - truth).abs() < 3.0 * sd,
-            "{name}: {value} vs {truth} (sd {sd})"
-        );
-    }
+    let v = json_output(&out);
+    within_3_sd(&v, &[("a1", -ZW), ("b1", ZPHI)]);
     assert!(v["cost"]["w/Phi"].as_f64().expect("J") < 25.0);
     let ss_structure = dir.join("ss.toml");
     std::fs::write(&ss_structure, STRUCTURE).expect("write");
@@ -295,4 +276,27 @@ fn identifies_heave_as_a_transfer_function() {
             && err.contains("0 ..= 0"),
         "{err}"
     );
+}
+
+/// The JSON a successful `haltere identify --json` printed.
+fn json_output(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON output")
+}
+
+/// Each named parameter lies within 3 of its Cramer-Rao standard deviations of the truth.
+fn within_3_sd(v: &serde_json::Value, truths: &[(&str, f64)]) {
+    for &(name, truth) in truths {
+        let p = &v["parameters"][name];
+        let value = p["value"].as_f64().expect("value");
+        let sd = p["cr_percent"].as_f64().expect("cr") / 100.0 * value.abs();
+        assert!(
+            (value - truth).abs() < 3.0 * sd,
+            "{name}: {value} vs {truth} (sd {sd})"
+        );
+    }
 }
