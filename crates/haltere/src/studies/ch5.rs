@@ -173,6 +173,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             );
         }
     }
+    let fdc = symmetry_zeros(&names, &fd);
     for (i, name) in names.iter().enumerate() {
         r.number(&format!("finite_difference/{name}"), fd[i]);
         r.number(&format!("regression/{name}"), reg[i]);
@@ -201,15 +202,16 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 format!("quasi_steady/{name}"),
                 "Table 5.1 (quasi-steady)",
                 unit,
-                fd[i],
+                fdc[i],
                 qs[i],
                 tol(&qs),
             )
             .because(format!(
                 "the chapter's pitch program (alpha_max {} deg, zeta {} deg) and vehicle \
-                 parameters are not all in the vehicle file",
+                 parameters are not all in the vehicle file{}",
                 num(doc, sec, "kinematics.alpha_max_deg")?,
-                num(doc, sec, "kinematics.zeta_deg")?
+                num(doc, sec, "kinematics.zeta_deg")?,
+                zero_note(fd[i], fdc[i])
             )),
         );
         r.compare(
@@ -217,11 +219,15 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 format!("cfd/{name}"),
                 "Table 5.1 (CFD)",
                 unit,
-                fd[i],
+                fdc[i],
                 cfd[i],
                 tol(&cfd),
             )
-            .because("quasi-steady blade elements omit wake capture, rotational lift and added mass, which the CFD resolves"),
+            .because(format!(
+                "quasi-steady blade elements omit wake capture, rotational lift and added mass, \
+                 which the CFD resolves{}",
+                zero_note(fd[i], fdc[i])
+            )),
         );
     }
     extended(p, &v, &inputs, &names, &fd, &cfd, r)?;
@@ -281,6 +287,49 @@ const EXTENSIONS: [(&str, &[&str]); 4] = [
 /// Table 5.1's derivatives of the extended models, beside the classic ones `fd`: each
 /// extension's derivatives as numbers, with a note of which move toward the CFD column and
 /// which away; all extensions together compared with the CFD column.
+/// Below this fraction of the largest entry of the same unit, a stencil derivative is taken
+/// as the exact zero it is by symmetry. The level-stroke hover with zero stroke offset is
+/// symmetric fore and aft, so Zu, Xw, Mw and Zq vanish analytically; the five-point stencil
+/// leaves 1e-16 to 1e-12 of its column there in rounding, and the smallest physical entry
+/// (Xq, in its own unit) is the largest of its column. 1e-9 sits three orders above the
+/// rounding and far below any entry that is not zero, so a rounding residue is compared as
+/// the zero it is rather than as a sign.
+pub const SYMMETRY_ZERO: f64 = 1e-9;
+
+/// `values` with the entries below [`SYMMETRY_ZERO`] of their unit's largest set to zero.
+fn symmetry_zeros(names: &[String], values: &[f64]) -> Vec<f64> {
+    let scale = |unit: &str| {
+        names
+            .iter()
+            .zip(values)
+            .filter(|(n, _)| unit_of(n) == unit)
+            .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
+    };
+    names
+        .iter()
+        .zip(values)
+        .map(|(n, &x)| {
+            if x.abs() < SYMMETRY_ZERO * scale(unit_of(n)) {
+                0.0
+            } else {
+                x
+            }
+        })
+        .collect()
+}
+
+/// The reason's note for an entry that [`symmetry_zeros`] set to zero.
+fn zero_note(raw: f64, compared: f64) -> String {
+    if compared == 0.0 && raw != 0.0 {
+        format!(
+            "; ours is zero by the hover's fore-aft symmetry (the stencil left {raw:.1e}, \
+             rounding)"
+        )
+    } else {
+        String::new()
+    }
+}
+
 fn extended(
     p: &Params,
     v: &Vehicle,
@@ -313,6 +362,7 @@ fn extended(
                 }
             }
         }
+        let oursc = symmetry_zeros(names, &ours);
         let (mut toward, mut away, mut still) = (Vec::new(), Vec::new(), Vec::new());
         for (i, name) in names.iter().enumerate() {
             r.number(&format!("extended/{label}/{name}"), ours[i]);
@@ -332,7 +382,7 @@ fn extended(
                         format!("extended_cfd/{name}"),
                         "Table 5.1 (CFD)",
                         unit_of(name),
-                        ours[i],
+                        oursc[i],
                         cfd[i],
                         Tolerance::rel(
                             0.10,
@@ -341,12 +391,13 @@ fn extended(
                     )
                     .because(format!(
                         "the quasi-steady model with rotational circulation, added mass and \
-                         wing inertia ([aero] {}); wake capture is still omitted",
+                         wing inertia ([aero] {}); wake capture is still omitted{}",
                         p.extended_aero
                             .iter()
                             .map(|(k, v)| format!("{k} = {v}"))
                             .collect::<Vec<_>>()
-                            .join(", ")
+                            .join(", "),
+                        zero_note(ours[i], oursc[i])
                     )),
                 );
             }
@@ -372,4 +423,24 @@ fn extended(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod symmetry_tests {
+    use super::*;
+
+    /// Rounding residues go to zero against their own unit's scale, and nothing else does:
+    /// Xq (m/s) is the largest of its unit and stays, though it is far below Mu (1/(m s)).
+    #[test]
+    fn only_rounding_residues_become_zero() {
+        let names: Vec<String> = ["Xu", "Zu", "Mu", "Xq", "Zq", "Mw"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let v = [-3.8, 6.7e-16, 730.0, 8.8e-4, 4.0e-16, 2.0e-12];
+        let z = symmetry_zeros(&names, &v);
+        assert_eq!(z, vec![-3.8, 0.0, 730.0, 8.8e-4, 0.0, 0.0]);
+        assert!(zero_note(v[1], z[1]).contains("6.7e-16"));
+        assert!(zero_note(v[0], z[0]).is_empty());
+    }
 }
