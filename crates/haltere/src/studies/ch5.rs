@@ -180,13 +180,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
         let unit = unit_of(name);
         // Floor for a published zero only: 1 % of the largest entry of the same column with
         // the same unit (a scale for "zero" in the entry's own unit).
-        let floor = |col: &[f64]| {
-            0.01 * names
-                .iter()
-                .zip(col)
-                .filter(|(n, _)| unit_of(n) == unit)
-                .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
-        };
+        let floor = |col: &[f64]| 0.01 * unit_scale(&names, col, unit);
         let tol = |col: &[f64]| {
             Tolerance::rel(
                 0.10,
@@ -296,20 +290,23 @@ const EXTENSIONS: [(&str, &[&str]); 4] = [
 /// the zero it is rather than as a sign.
 pub const SYMMETRY_ZERO: f64 = 1e-9;
 
+/// The largest magnitude among the `values` whose derivative has this unit: a column's scale
+/// in that unit.
+fn unit_scale(names: &[String], values: &[f64], unit: &str) -> f64 {
+    names
+        .iter()
+        .zip(values)
+        .filter(|(n, _)| unit_of(n) == unit)
+        .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
+}
+
 /// `values` with the entries below [`SYMMETRY_ZERO`] of their unit's largest set to zero.
 fn symmetry_zeros(names: &[String], values: &[f64]) -> Vec<f64> {
-    let scale = |unit: &str| {
-        names
-            .iter()
-            .zip(values)
-            .filter(|(n, _)| unit_of(n) == unit)
-            .fold(0.0_f64, |a, (_, b)| a.max(b.abs()))
-    };
     names
         .iter()
         .zip(values)
         .map(|(n, &x)| {
-            if x.abs() < SYMMETRY_ZERO * scale(unit_of(n)) {
+            if x.abs() < SYMMETRY_ZERO * unit_scale(names, values, unit_of(n)) {
                 0.0
             } else {
                 x
