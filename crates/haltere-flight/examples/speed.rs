@@ -96,8 +96,10 @@ fn element_loop(v: &Vehicle, reps: usize, kernel: Kernel) -> f64 {
 }
 
 #[inline(never)]
-fn measure_simulate(sim: &Simulator, spec: RunSpec) -> usize {
-    sim.run(spec, |_| true).unwrap().strokes.len()
+fn measure_simulate<'a>(sim: &Simulator, spec: impl Fn() -> RunSpec<'a>, runs: usize) -> usize {
+    (0..runs)
+        .map(|_| sim.run(spec(), |_| true).unwrap().strokes.len())
+        .sum()
 }
 
 #[inline(never)]
@@ -135,8 +137,12 @@ fn main() {
     }
 
     if what == "simulate" || what == "all" {
-        // The sweep of benches/sim.rs: a phi_off chirp, haltere feedback on.
-        let wingbeats = reps.unwrap_or(2000) as f64;
+        // The sweep of benches/sim.rs: a phi_off chirp, haltere feedback on. The open-loop
+        // sweep leaves the advance-ratio limit after about a second (the hover is unstable),
+        // so the wingbeats are flown as runs of RUN_WINGBEATS from trim.
+        const RUN_WINGBEATS: usize = 200;
+        let runs = reps.unwrap_or(2000).div_ceil(RUN_WINGBEATS);
+        let wingbeats = RUN_WINGBEATS as f64;
         let avg = Averager::new(&v, AverageSettings::default()).unwrap();
         let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0)).unwrap();
         let settings = SimSettings::default();
@@ -153,7 +159,7 @@ fn main() {
                 sweep: Sweep::Log,
             }),
         }];
-        let spec = RunSpec {
+        let spec = || RunSpec {
             initial: start,
             base_inputs: t.inputs,
             trim_velocity_m_s: Vector3::zeros(),
@@ -163,7 +169,7 @@ fn main() {
             duration_s: wingbeats / t.inputs.collective.f_hz,
         };
         let t0 = Instant::now();
-        let n = measure_simulate(&sim, spec);
+        let n = measure_simulate(&sim, spec, runs);
         let s = t0.elapsed().as_secs_f64();
         println!(
             "simulate: {n} wingbeats ({} RK4 steps x {} elements), {:.0} wingbeats/s",

@@ -384,8 +384,29 @@ impl WingPose {
     /// kernel of [`wing_load_at`].
     pub fn load(&self, elements: &[BladeElement], motion: &BodyMotion, opts: AeroOptions) -> Load {
         let frame = WingFrame::new(self, motion, opts);
-        let sums = arch().dispatch(|| frame.sums(elements));
+        let sums = arch().dispatch(Sums {
+            frame: &frame,
+            elements,
+        });
         frame.load(sums)
+    }
+}
+
+/// The element sums of one wing as a [`pulp::WithSimd`] operation. A closure handed to
+/// [`pulp::Arch::dispatch`] is called through `FnOnce::call_once`, which the compiler does
+/// not inline into the AVX2 entry point, so the kernel ran as SSE2 code there; a struct
+/// whose `with_simd` is `#[inline(always)]` is compiled inside it.
+struct Sums<'f, 'e> {
+    frame: &'f WingFrame<'f>,
+    elements: &'e [BladeElement],
+}
+
+impl pulp::WithSimd for Sums<'_, '_> {
+    type Output = [f64; 4];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> [f64; 4] {
+        self.frame.sums(simd, self.elements)
     }
 }
 
@@ -435,10 +456,15 @@ impl<'a> WingFrame<'a> {
         }
     }
 
-    /// `[sum f_t, sum f_n, sum r f_t, sum r f_n]` over the elements, [`LANES`] at a time.
+    /// `[sum f_t, sum f_n, sum r f_t, sum r f_n]` over the elements, [`LANES`] at a time in
+    /// the lanes of `s` (one register of four on AVX2, four of one on [`pulp::Scalar`]). Each
+    /// of the four lanes keeps its own running sums, added in one fixed order at the end, so
+    /// every instruction set gives the same bits.
     #[inline(always)]
-    fn sums(&self, elements: &[BladeElement]) -> [f64; 4] {
-        let mut acc = [[0.0; LANES]; 4];
+    fn sums<S: pulp::Simd>(&self, s: S, elements: &[BladeElement]) -> [f64; 4] {
+        const { assert!(LANES % S::F64_LANES == 0 && S::F64_LANES <= LANES) };
+        let sub = LANES / S::F64_LANES;
+        let mut acc = [[s.splat_f64s(0.0); LANES]; 4];
         for block in elements.chunks(LANES) {
             // Structure-of-arrays; padding lanes have zero area and so add zero.
             let mut r = [0.0; LANES];
@@ -449,52 +475,89 @@ impl<'a> WingFrame<'a> {
                 area[i] = el.area_m2;
                 chord_area[i] = el.chord_m * el.area_m2;
             }
-            for i in 0..LANES {
-                let (f_t, f_n) = self.element(r[i], area[i], chord_area[i]);
-                acc[0][i] += f_t;
-                acc[1][i] += f_n;
-                acc[2][i] += r[i] * f_t;
-                acc[3][i] += r[i] * f_n;
+            let (r, _) = S::as_simd_f64s(&r);
+            let (area, _) = S::as_simd_f64s(&area);
+            let (chord_area, _) = S::as_simd_f64s(&chord_area);
+            for j in 0..sub {
+                let (f_t, f_n) = self.element(s, r[j], area[j], chord_area[j]);
+                acc[0][j] = s.add_f64s(acc[0][j], f_t);
+                acc[1][j] = s.add_f64s(acc[1][j], f_n);
+                acc[2][j] = s.add_f64s(acc[2][j], s.mul_f64s(r[j], f_t));
+                acc[3][j] = s.add_f64s(acc[3][j], s.mul_f64s(r[j], f_n));
             }
         }
-        acc.map(|a| (a[0] + a[1]) + (a[2] + a[3]))
+        acc.map(|a| {
+            let a: &[f64] = pulp::bytemuck::cast_slice(&a[..sub]);
+            (a[0] + a[1]) + (a[2] + a[3])
+        })
     }
 
-    /// The force of one element in the chordwise axes, `(f_t, f_n)`: the arithmetic of
-    /// [`wing_load_at_scalar`], branch-free.
+    /// The force of the elements in the lanes, in the chordwise axes, `(f_t, f_n)`: the
+    /// arithmetic of [`wing_load_at_scalar`], branch-free.
     #[inline(always)]
-    fn element(&self, r: f64, area: f64, chord_area: f64) -> (f64, f64) {
-        let u_t = self.a_t + self.b_t * r;
-        let u_n = self.a_n + self.b_n * r;
-        let speed2_chord = u_t * u_t + u_n * u_n;
-        let still = speed2_chord == 0.0;
-        let speed2_chord = if still { 1.0 } else { speed2_chord };
-        let u_s = self.a_s + self.b_s * r;
+    fn element<S: pulp::Simd>(
+        &self,
+        s: S,
+        r: S::f64s,
+        area: S::f64s,
+        chord_area: S::f64s,
+    ) -> (S::f64s, S::f64s) {
+        let k = |c: f64| s.splat_f64s(c);
+        let (add, sub, mul) = (
+            |a, b| s.add_f64s(a, b),
+            |a, b| s.sub_f64s(a, b),
+            |a, b| s.mul_f64s(a, b),
+        );
+        let neg = |a| s.xor_f64s(a, k(-0.0));
+        let u_t = add(k(self.a_t), mul(k(self.b_t), r));
+        let u_n = add(k(self.a_n), mul(k(self.b_n), r));
+        let speed2_chord = add(mul(u_t, u_t), mul(u_n, u_n));
+        let still = s.equal_f64s(speed2_chord, k(0.0));
+        let speed2_chord = s.select_f64s(still, k(1.0), speed2_chord);
         let speed2 = if self.spanwise {
-            speed2_chord + u_s * u_s
+            let u_s = add(k(self.a_s), mul(k(self.b_s), r));
+            add(speed2_chord, mul(u_s, u_s))
         } else {
             speed2_chord
         };
-        let speed_chord = speed2_chord.sqrt();
-        let (dt, dn) = (u_t / speed_chord, u_n / speed_chord);
-        let un = u_t * self.n_t + u_n * self.n_n;
-        let uc = u_t * self.pose.c_t + u_n * self.pose.c_n;
+        let speed_chord = s.sqrt_f64s(speed2_chord);
+        let (dt, dn) = (s.div_f64s(u_t, speed_chord), s.div_f64s(u_n, speed_chord));
+        let (n_t, n_n) = (k(self.n_t), k(self.n_n));
+        let un = add(mul(u_t, n_t), mul(u_n, n_n));
+        let uc = add(mul(u_t, k(self.pose.c_t)), mul(u_n, k(self.pose.c_n)));
         // The folded angle of attack in [0, pi/2] and the coefficients of eq 3.4 and 3.6,
         // their sinusoids shifted by pi/2 onto |y| <= 1.75:
         // sin(2.13 a - 7.20 deg) = cos(2.13 a - 97.20 deg),
         // cos(2.04 a - 9.82 deg) = -sin(2.04 a - 99.82 deg).
-        let alpha = fastmath::atan2_nonneg(un.abs(), uc.abs());
-        let cl = 0.225 + 1.58 * fastmath::cos_small(2.13 * alpha - CL_SHIFT);
-        let cd = 1.92 + 1.55 * fastmath::sin_small(2.04 * alpha - CD_SHIFT);
+        let alpha = fastmath::atan2_nonneg_lanes(s, s.abs_f64s(un), s.abs_f64s(uc));
+        let cl = add(
+            k(0.225),
+            mul(
+                k(1.58),
+                fastmath::cos_small_lanes(s, sub(mul(k(2.13), alpha), k(CL_SHIFT))),
+            ),
+        );
+        let cd = add(
+            k(1.92),
+            mul(
+                k(1.55),
+                fastmath::sin_small_lanes(s, sub(mul(k(2.04), alpha), k(CD_SHIFT))),
+            ),
+        );
         // Lift is perpendicular to the flow, on the side the plate deflects it from.
-        let flip = un * (-dn * self.n_t + dt * self.n_n) < 0.0;
-        let (l_t, l_n) = if flip { (dn, -dt) } else { (-dn, dt) };
-        let q_area = self.pose.half_rho * speed2 * area;
+        let flip = s.less_than_f64s(mul(un, add(mul(neg(dn), n_t), mul(dt, n_n))), k(0.0));
+        let l_t = s.select_f64s(flip, dn, neg(dn));
+        let l_n = s.select_f64s(flip, neg(dt), dt);
+        let q_area = mul(mul(k(self.pose.half_rho), speed2), area);
         // Rotational circulation (see the reference): -C_rot rho U c^2 omega sign(uc) n.
-        let f_rot = self.pose.rot * speed_chord * chord_area * 1f64.copysign(uc);
-        let f_t = q_area * (cl * l_t + cd * dt) + self.n_t * f_rot;
-        let f_n = q_area * (cl * l_n + cd * dn) + self.n_n * f_rot;
-        if still { (0.0, 0.0) } else { (f_t, f_n) }
+        let sign_uc = s.or_f64s(s.and_f64s(uc, k(-0.0)), k(1.0));
+        let f_rot = mul(mul(mul(k(self.pose.rot), speed_chord), chord_area), sign_uc);
+        let f_t = add(mul(q_area, add(mul(cl, l_t), mul(cd, dt))), mul(n_t, f_rot));
+        let f_n = add(mul(q_area, add(mul(cl, l_n), mul(cd, dn))), mul(n_n, f_rot));
+        (
+            s.select_f64s(still, k(0.0), f_t),
+            s.select_f64s(still, k(0.0), f_n),
+        )
     }
 
     /// The load from the sums of [`WingFrame::sums`]: `F = e_stroke sum f_t + e_normal sum
@@ -695,9 +758,9 @@ mod tests {
 
     #[test]
     fn batched_kernel_gives_the_same_bits_without_simd() {
-        // Rust does not fuse multiply-adds and IEEE division and square root are exact, so
-        // the kernel vectorised for the CPU and the same code compiled without SIMD dispatch
-        // agree to the bit.
+        // The kernel uses no fused multiply-add and IEEE division and square root are
+        // correctly rounded, so the four AVX2 lanes and four one-lane passes on
+        // `pulp::Scalar` agree to the bit.
         let v = Vehicle::load("drosophila-male").unwrap();
         let el = v.blade_elements(13).unwrap();
         let mut d = Draw(12345);
@@ -717,8 +780,11 @@ mod tests {
             let opts = AeroOptions::default();
             let pose = WingPose::new(&v, &ws, 0.2, Side::Left);
             let frame = WingFrame::new(&pose, &motion, opts);
-            let plain = frame.sums(&el);
-            let simd = arch().dispatch(|| frame.sums(&el));
+            let plain = frame.sums(pulp::Scalar, &el);
+            let simd = arch().dispatch(Sums {
+                frame: &frame,
+                elements: &el,
+            });
             assert_eq!(plain, simd);
             assert_eq!(
                 frame.load(plain),

@@ -1,15 +1,16 @@
 //! Branch-free `f64` approximations of the three transcendental functions of the blade-element
-//! kernel, written so that a loop over elements compiles to SIMD lanes.
+//! kernel, written once over [`pulp::Simd`] lanes: the kernel calls them on AVX2's four lanes
+//! (or on one lane where the CPU has no AVX2), and the scalar functions are the same code on
+//! [`pulp::Scalar`].
 //!
 //! Why here and not a crate: the kernel needs the angle of attack itself (the Sane & Dickinson
 //! coefficients are sinusoids of `2.13 alpha` and `2.04 alpha`), so an `atan2` and a sine and
 //! cosine per element. `libm`/`std` are scalar calls that block vectorisation; `wide` has
 //! vector `atan2` and `sin_cos` but selects its instruction set at compile time (no runtime
 //! AVX2 dispatch on a baseline x86-64 build), and no crate we know of offers a vectorised f64
-//! `atan2` with a stated error bound on stable Rust. These functions are plain arithmetic
-//! (selects, `+ - * /`, no calls), so inside [`pulp::Arch::dispatch`] the compiler
-//! vectorises them for whatever the CPU has, and, as Rust never fuses `a * b + c`, every
-//! instruction set gives the same bits.
+//! `atan2` with a stated error bound on stable Rust. These functions are plain lane
+//! arithmetic (selects, `+ - * /`, no fused multiply-add), so every instruction set gives
+//! the same bits.
 //!
 //! Error bounds, each measured against `libm` over its whole domain in the tests below:
 //! - [`atan2_nonneg`]: `|error| <= 4.5e-16` rad (2 ulp of pi/2) for `y, x >= 0`.
@@ -48,38 +49,50 @@ const AT: [f64; 11] = [
 /// `max`. Then `atan2 = pi/2 - atan(t)` when `y > x`. Measured error `<= 4.5e-16` rad.
 #[inline(always)]
 pub fn atan2_nonneg(y: f64, x: f64) -> f64 {
-    let swap = y > x;
-    let (mn, mx) = if swap { (x, y) } else { (y, x) };
-    let lo = 16.0 * mn < 7.0 * mx;
-    let mid = 16.0 * mn < 11.0 * mx;
-    let num = if lo {
-        mn
-    } else if mid {
-        2.0 * mn - mx
-    } else {
-        mn - mx
+    atan2_nonneg_lanes(pulp::Scalar, y, x)
+}
+
+/// [`atan2_nonneg`] on every lane of `y`, `x`.
+#[inline(always)]
+pub fn atan2_nonneg_lanes<S: pulp::Simd>(s: S, y: S::f64s, x: S::f64s) -> S::f64s {
+    let k = |c: f64| s.splat_f64s(c);
+    let swap = s.greater_than_f64s(y, x);
+    let mn = s.select_f64s(swap, x, y);
+    let mx = s.select_f64s(swap, y, x);
+    let lo = s.less_than_f64s(s.mul_f64s(k(16.0), mn), s.mul_f64s(k(7.0), mx));
+    let mid = s.less_than_f64s(s.mul_f64s(k(16.0), mn), s.mul_f64s(k(11.0), mx));
+    // Outside `lo`: `mid` uses c = 1/2 (scaled by 2), else c = 1.
+    let num_mid = s.select_f64s(
+        mid,
+        s.sub_f64s(s.mul_f64s(k(2.0), mn), mx),
+        s.sub_f64s(mn, mx),
+    );
+    let den_mid = s.select_f64s(
+        mid,
+        s.add_f64s(s.mul_f64s(k(2.0), mx), mn),
+        s.add_f64s(mx, mn),
+    );
+    let base_mid = s.select_f64s(mid, k(ATAN_HALF), k(FRAC_PI_4));
+    let num = s.select_f64s(lo, mn, num_mid);
+    let den = s.select_f64s(lo, mx, den_mid);
+    let base = s.select_f64s(lo, k(0.0), base_mid);
+    let z = s.div_f64s(num, den);
+    let z2 = s.mul_f64s(z, z);
+    let w = s.mul_f64s(z2, z2);
+    // Horner in w over the even and the odd coefficients, as fdlibm splits them.
+    let horner = |coeffs: &[f64]| {
+        let mut p = k(coeffs[coeffs.len() - 1]);
+        for &c in coeffs[..coeffs.len() - 1].iter().rev() {
+            p = s.add_f64s(k(c), s.mul_f64s(w, p));
+        }
+        p
     };
-    let den = if lo {
-        mx
-    } else if mid {
-        2.0 * mx + mn
-    } else {
-        mx + mn
-    };
-    let base = if lo {
-        0.0
-    } else if mid {
-        ATAN_HALF
-    } else {
-        FRAC_PI_4
-    };
-    let z = num / den;
-    let z2 = z * z;
-    let w = z2 * z2;
-    let s1 = z2 * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    let at = base + (z - z * (s1 + s2));
-    if swap { FRAC_PI_2 - at } else { at }
+    let even = [AT[0], AT[2], AT[4], AT[6], AT[8], AT[10]];
+    let odd = [AT[1], AT[3], AT[5], AT[7], AT[9]];
+    let s1 = s.mul_f64s(z2, horner(&even));
+    let s2 = s.mul_f64s(w, horner(&odd));
+    let at = s.add_f64s(base, s.sub_f64s(z, s.mul_f64s(z, s.add_f64s(s1, s2))));
+    s.select_f64s(swap, s.sub_f64s(k(FRAC_PI_2), at), at)
 }
 
 /// `1 / n!` for `n = 0..=23`.
@@ -93,26 +106,33 @@ const INV_FACTORIAL: [f64; 24] = {
     c
 };
 
+/// The alternating Horner sum `c[first] - z (c[first + 2] - z (... c[last]))` over every
+/// second inverse factorial.
+#[inline(always)]
+fn alternating<S: pulp::Simd>(s: S, z: S::f64s, first: usize, last: usize) -> S::f64s {
+    let c = &INV_FACTORIAL;
+    let mut p = s.splat_f64s(c[last]);
+    let mut n = last;
+    while n > first {
+        n -= 2;
+        p = s.sub_f64s(s.splat_f64s(c[n]), s.mul_f64s(z, p));
+    }
+    p
+}
+
 /// `sin(y)` for `|y| <= 1.75`: the Taylor polynomial through `y^21`.
 ///
 /// The first omitted term bounds the truncation, `1.75^23 / 23! = 1.5e-17`; the alternating
 /// Horner sum rounds to a few ulp. Measured error `<= 4.5e-16`.
 #[inline(always)]
 pub fn sin_small(y: f64) -> f64 {
-    let z = y * y;
-    let c = &INV_FACTORIAL;
-    let mut p = c[21];
-    p = c[19] - z * p;
-    p = c[17] - z * p;
-    p = c[15] - z * p;
-    p = c[13] - z * p;
-    p = c[11] - z * p;
-    p = c[9] - z * p;
-    p = c[7] - z * p;
-    p = c[5] - z * p;
-    p = c[3] - z * p;
-    p = c[1] - z * p;
-    y * p
+    sin_small_lanes(pulp::Scalar, y)
+}
+
+/// [`sin_small`] on every lane.
+#[inline(always)]
+pub fn sin_small_lanes<S: pulp::Simd>(s: S, y: S::f64s) -> S::f64s {
+    s.mul_f64s(y, alternating(s, s.mul_f64s(y, y), 1, 21))
 }
 
 /// `cos(y)` for `|y| <= 1.75`: the Taylor polynomial through `y^22`.
@@ -121,20 +141,13 @@ pub fn sin_small(y: f64) -> f64 {
 /// `<= 4.5e-16`.
 #[inline(always)]
 pub fn cos_small(y: f64) -> f64 {
-    let z = y * y;
-    let c = &INV_FACTORIAL;
-    let mut p = c[22];
-    p = c[20] - z * p;
-    p = c[18] - z * p;
-    p = c[16] - z * p;
-    p = c[14] - z * p;
-    p = c[12] - z * p;
-    p = c[10] - z * p;
-    p = c[8] - z * p;
-    p = c[6] - z * p;
-    p = c[4] - z * p;
-    p = c[2] - z * p;
-    c[0] - z * p
+    cos_small_lanes(pulp::Scalar, y)
+}
+
+/// [`cos_small`] on every lane.
+#[inline(always)]
+pub fn cos_small_lanes<S: pulp::Simd>(s: S, y: S::f64s) -> S::f64s {
+    alternating(s, s.mul_f64s(y, y), 0, 22)
 }
 
 #[cfg(test)]
