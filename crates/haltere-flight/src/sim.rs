@@ -517,28 +517,66 @@ impl Simulator {
     /// One RK4 step of length `h` from `tau` s into the stroke. Stages 2 and 3 share the
     /// time `tau + h/2` and so one evaluation of the kinematics.
     pub fn rk4_step(&self, x: &StateVec, held: &StrokeInputs, tau_s: f64, h: f64) -> StateVec {
+        let start = self.poses(held, tau_s);
+        self.rk4_step_posed(x, held, tau_s, h, tau_s + h, &start).0
+    }
+
+    /// [`Simulator::rk4_step`] with the wings' poses at `tau` given, and stage 4 taken at
+    /// `tau_next` (`tau + h` up to rounding): it returns the poses at `tau_next` with the
+    /// state, so that a stroke's next step starts from them instead of evaluating the
+    /// kinematics at that time again. Each step then evaluates two poses per wing, not three.
+    fn rk4_step_posed(
+        &self,
+        x: &StateVec,
+        held: &StrokeInputs,
+        tau_s: f64,
+        h: f64,
+        tau_next: f64,
+        start: &[WingPose; 2],
+    ) -> (StateVec, [WingPose; 2]) {
         let mid = self.poses(held, tau_s + 0.5 * h);
-        let k1 = self.rhs(x, held, tau_s);
+        let end = self.poses(held, tau_next);
+        let k1 = self.rhs_posed(x, held, tau_s, start);
         let k2 = self.rhs_posed(&add(x, &k1, 0.5 * h), held, tau_s + 0.5 * h, &mid);
         let k3 = self.rhs_posed(&add(x, &k2, 0.5 * h), held, tau_s + 0.5 * h, &mid);
-        let k4 = self.rhs(&add(x, &k3, h), held, tau_s + h);
+        let k4 = self.rhs_posed(&add(x, &k3, h), held, tau_next, &end);
         let mut o = *x;
         for i in 0..N_STATE {
             o[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
-        o
+        (o, end)
+    }
+
+    /// The `n` RK4 steps of one stroke of held inputs from `x`, step `k` at `tau = k h`,
+    /// each step's last poses reused as the next one's first; `each(k, y)` sees the state
+    /// after step `k` and may stop the stroke by returning `false`.
+    fn stroke_steps(
+        &self,
+        x: &StateVec,
+        held: &StrokeInputs,
+        h: f64,
+        n: usize,
+        mut each: impl FnMut(usize, &StateVec) -> bool,
+    ) -> StateVec {
+        let mut y = *x;
+        let mut poses = self.poses(held, 0.0);
+        for k in 0..n {
+            let tau = k as f64 * h;
+            let (next, end) = self.rk4_step_posed(&y, held, tau, h, (k + 1) as f64 * h, &poses);
+            if !each(k, &next) {
+                return y;
+            }
+            y = next;
+            poses = end;
+        }
+        y
     }
 
     /// Integrates one whole stroke of length `duration_s` with the held inputs, without
     /// checks (for the periodic orbit and tests).
     pub fn stroke_map(&self, x: &StateVec, held: &StrokeInputs, duration_s: f64) -> StateVec {
         let n = self.settings.steps_per_wingbeat;
-        let h = duration_s / n as f64;
-        let mut y = *x;
-        for k in 0..n {
-            y = self.rk4_step(&y, held, k as f64 * h, h);
-        }
-        y
+        self.stroke_steps(x, held, duration_s / n as f64, n, |_, _| true)
     }
 
     /// A start state whose first-stroke mean equals `x_trim` under the held `inputs`.
@@ -556,14 +594,13 @@ impl Simulator {
         let h = 1.0 / (inputs.collective.f_hz * n as f64);
         let mut x0 = *x_trim;
         for _ in 0..4 {
-            let mut y = x0;
             let mut mean = [0.0; N_STATE];
-            for k in 0..n {
-                y = self.rk4_step(&y, &held, k as f64 * h, h);
+            self.stroke_steps(&x0, &held, h, n, |_, y| {
                 for i in 0..N_STATE {
                     mean[i] += y[i] / n as f64;
                 }
-            }
+                true
+            });
             for i in 0..9 {
                 x0[i] -= mean[i] - x_trim[i];
             }
@@ -720,27 +757,31 @@ impl Simulator {
                 kinematic,
                 mean,
             });
-            for k in 0..n {
-                let tau = k as f64 * h;
-                let y = self.rk4_step(&x, &held, tau, h);
+            let mut failure = None;
+            x = self.stroke_steps(&x, &held, h, n, |k, y| {
                 let t_new = t + (k + 1) as f64 * h;
-                if let Some((state, value, limit)) = self.check(&y, &trim_velocity_m_s, j_scale) {
-                    let last = (t + tau, x);
-                    rec.complete = false;
-                    return Err(diverged(t_new, stroke, state, value, limit, last, rec));
+                if let Some(failed) = self.check(y, &trim_velocity_m_s, j_scale) {
+                    failure = Some((k, t_new, failed));
+                    return false;
                 }
-                x = y;
                 for i in 0..N_STATE {
-                    mean[i] += x[i] / n as f64;
+                    mean[i] += y[i] / n as f64;
                 }
                 for i in 0..3 {
-                    rates[i] += x[3 + i] / n as f64;
+                    rates[i] += y[3 + i] / n as f64;
                 }
                 if (k + 1) % self.settings.record_every == 0 || k + 1 == n {
                     rec.t_s.push(t_new);
-                    rec.states.push(x);
+                    rec.states.push(*y);
                     rec.stroke_of_sample.push(stroke);
                 }
+                true
+            });
+            if let Some((k, t_new, (state, value, limit))) = failure {
+                // `x` is the last state that passed, at the start of step `k`.
+                let last = (t + k as f64 * h, x);
+                rec.complete = false;
+                return Err(diverged(t_new, stroke, state, value, limit, last, rec));
             }
             t += period;
             if let Some(last) = rec.strokes.last_mut() {
