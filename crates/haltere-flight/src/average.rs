@@ -137,46 +137,64 @@ impl Averager {
     /// # Errors
     /// [`FlightError::BadSetting`] for a non-positive or non-finite frequency on either wing.
     pub fn load(&self, motion: &BodyMotion, inputs: &Inputs) -> Result<Load, FlightError> {
+        let mut total = Load::default();
+        for side in Side::BOTH {
+            total += self.side_load(side, &inputs.side(side), motion)?;
+        }
+        Ok(total)
+    }
+
+    /// The stroke-averaged load of the wing on `side` alone under its inputs `wing`, averaged
+    /// over its own stroke; [`Averager::load`] is the sum over the two sides.
+    ///
+    /// # Errors
+    /// [`FlightError::BadSetting`] for a non-positive or non-finite frequency.
+    pub fn side_load(
+        &self,
+        side: Side,
+        wing: &WingInputs,
+        motion: &BodyMotion,
+    ) -> Result<Load, FlightError> {
         let n = self.settings.time_steps;
         let extra = &self.vehicle.spec.aero;
         let unsteady = extra.added_mass || extra.wing_inertia;
         let programs = unsteady.then(|| self.vehicle.programs());
-        let mut total = Load::default();
-        for side in Side::BOTH {
-            let wing = inputs.side(side);
-            if !(wing.f_hz.is_finite() && wing.f_hz > 0.0) {
-                return Err(FlightError::BadSetting {
-                    name: format!("{side:?} wing frequency (Hz)"),
-                    value: wing.f_hz,
-                    allowed: "must be positive".into(),
-                });
-            }
-            let period = 1.0 / wing.f_hz;
-            let time = |k: usize| period * k as f64 / n as f64;
-            let poses = self.poses(side, &wing, n, time);
-            let mut acc = Load::default();
-            for (k, pose) in poses.iter().enumerate() {
-                let quasi_steady = pose.load(&self.elements, motion, self.settings.aero);
-                acc += match &programs {
-                    None => quasi_steady,
-                    Some(programs) => {
-                        quasi_steady
-                            + unsteady_load(
-                                &self.vehicle,
-                                &self.elements,
-                                programs,
-                                &wing,
-                                side,
-                                time(k),
-                                motion,
-                                self.settings.aero,
-                            )
-                    }
-                };
-            }
-            total += acc * (1.0 / n as f64);
+        let period = self.period(side, wing)?;
+        let time = |k: usize| period * k as f64 / n as f64;
+        let poses = self.poses(side, wing, n, time);
+        let mut acc = Load::default();
+        for (k, pose) in poses.iter().enumerate() {
+            let quasi_steady = pose.load(&self.elements, motion, self.settings.aero);
+            acc += match &programs {
+                None => quasi_steady,
+                Some(programs) => {
+                    quasi_steady
+                        + unsteady_load(
+                            &self.vehicle,
+                            &self.elements,
+                            programs,
+                            wing,
+                            side,
+                            time(k),
+                            motion,
+                            self.settings.aero,
+                        )
+                }
+            };
         }
-        Ok(total)
+        Ok(acc * (1.0 / n as f64))
+    }
+
+    /// The stroke period of the wing on `side`.
+    fn period(&self, side: Side, wing: &WingInputs) -> Result<f64, FlightError> {
+        if !(wing.f_hz.is_finite() && wing.f_hz > 0.0) {
+            return Err(FlightError::BadSetting {
+                name: format!("{side:?} wing frequency (Hz)"),
+                value: wing.f_hz,
+                allowed: "must be positive".into(),
+            });
+        }
+        Ok(1.0 / wing.f_hz)
     }
 
     /// The poses of the wing on `side` at the `n` times `time(k)` under `wing`, from the

@@ -54,6 +54,14 @@ impl WingInputs {
         }
     }
 
+    /// A copy with the input of index `k` ([`Input::ALL_COLLECTIVE`] order) changed by
+    /// `delta`.
+    pub(crate) fn perturbed(&self, k: usize, delta: f64) -> Self {
+        let mut p = *self;
+        *p.get_mut(k) = self.get(k) + delta;
+        p
+    }
+
     /// The input by its index in [`Input::ALL_COLLECTIVE`] order.
     fn get(&self, k: usize) -> f64 {
         [

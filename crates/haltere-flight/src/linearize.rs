@@ -16,11 +16,11 @@
 
 use nalgebra::Vector3;
 
-use crate::aero::BodyMotion;
+use crate::aero::{BodyMotion, Load};
 use crate::average::Averager;
 use crate::body::{BodyState, rigid_body_rhs};
 use crate::error::FlightError;
-use crate::kinematics::{Input, Inputs};
+use crate::kinematics::{Input, Inputs, Side};
 use crate::trim::Trim;
 
 use haltere_lti::StateSpace;
@@ -145,28 +145,12 @@ fn state_vector(trim: &Trim) -> [f64; 8] {
 }
 
 fn rhs(avg: &Averager, x: &[f64; 8], inputs: &Inputs) -> Result<[f64; 8], FlightError> {
-    let state = BodyState {
-        velocity_m_s: Vector3::new(x[0], x[1], x[2]),
-        rates_rad_s: Vector3::new(x[3], x[4], x[5]),
-        euler_rad: Vector3::new(x[6], x[7], 0.0),
-        position_m: Vector3::zeros(),
-    };
+    let state = body_state(x);
     let motion = BodyMotion {
         velocity_m_s: state.velocity_m_s,
         rates_rad_s: state.rates_rad_s,
     };
-    let load = avg.load(&motion, inputs)?;
-    let d = rigid_body_rhs(avg.vehicle(), &state, &load);
-    Ok([
-        d.accel_m_s2.x,
-        d.accel_m_s2.y,
-        d.accel_m_s2.z,
-        d.ang_accel_rad_s2.x,
-        d.ang_accel_rad_s2.y,
-        d.ang_accel_rad_s2.z,
-        d.euler_rates_rad_s.x,
-        d.euler_rates_rad_s.y,
-    ])
+    Ok(rhs_with(avg, x, &avg.load(&motion, inputs)?))
 }
 
 /// The natural scale of each state, for step sizes: tip speed for velocities, flapping
@@ -220,7 +204,63 @@ where
     Ok((out, worst))
 }
 
+/// The body state of the state vector `x`.
+fn body_state(x: &[f64; 8]) -> BodyState {
+    BodyState {
+        velocity_m_s: Vector3::new(x[0], x[1], x[2]),
+        rates_rad_s: Vector3::new(x[3], x[4], x[5]),
+        euler_rad: Vector3::new(x[6], x[7], 0.0),
+        position_m: Vector3::zeros(),
+    }
+}
+
+/// The rigid-body right-hand side at `x` under the aerodynamic `load`.
+fn rhs_with(avg: &Averager, x: &[f64; 8], load: &Load) -> [f64; 8] {
+    let d = rigid_body_rhs(avg.vehicle(), &body_state(x), load);
+    [
+        d.accel_m_s2.x,
+        d.accel_m_s2.y,
+        d.accel_m_s2.z,
+        d.ang_accel_rad_s2.x,
+        d.ang_accel_rad_s2.y,
+        d.ang_accel_rad_s2.z,
+        d.euler_rates_rad_s.x,
+        d.euler_rates_rad_s.y,
+    ]
+}
+
+/// `(g(h) - g(-h)) / 2h` for `g(e) = rhs(x0, L0 + e dL)`: the right-hand side's response
+/// to the load change `dL`, exact up to rounding, the right-hand side being linear in the
+/// load.
+fn chain_column(avg: &Averager, x0: &[f64; 8], l0: &Load, dl: &Load, h: f64) -> [f64; 8] {
+    let p = rhs_with(avg, x0, &(*l0 + *dl * h));
+    let m = rhs_with(avg, x0, &(*l0 + *dl * -h));
+    std::array::from_fn(|k| (p[k] - m[k]) / (2.0 * h))
+}
+
 /// Computes the full Jacobians at trim.
+///
+/// The averaged aerodynamic load depends on the state only through the body's velocity and
+/// rates ([`BodyMotion`]), and on each input only through the wing or wings it moves. So:
+/// - the velocity and rate columns difference the whole averaged model;
+/// - the attitude columns (`phi`, `theta`) difference the rigid-body right-hand side at the
+///   trim load, which does not change with attitude (gravity and the Euler-angle kinematics
+///   do): the same values as differencing the averaged model, without its 8 averages;
+/// - the input columns difference each wing's own average ([`Averager::side_load`]) in its
+///   own five inputs. A collective input moves both wings by the same amount and a
+///   differential one moves them oppositely (eq 3.2), so the collective column is the sum
+///   and the differential one the difference of the wings' derivatives, carried through
+///   the right-hand side, which is linear in the load ([`chain_column`]): 20 averages'
+///   worth of work for the ten inputs instead of 40.
+///
+/// Every difference is the Richardson combination of central differences at `h` and `h/2`.
+/// The step is kept at [`RELATIVE_STEP`] on purpose: the averaged load has jumps (the lift
+/// changes side where the flow crosses the chord line, and C_L(0) is not zero) whose
+/// instants move with the state, so the derivative of the stroke average has a term from
+/// each moving jump. A difference over a step of 1e-3 of the state's scale straddles the
+/// jumps of many samples and carries that term; the exact derivative of the sampled sum
+/// (or a difference at steps of 1e-5 and below, which straddles none) does not, and differs
+/// by 1e-5 of Z_w at the Drosophila hover and 8e-4 of L_p in Calliphora's forward flight.
 ///
 /// # Errors
 /// Propagates evaluation errors of the averaged model; [`FlightError::NotFinite`] if a
@@ -230,6 +270,122 @@ pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> 
     let scales = state_scales(avg, trim);
     // Entries smaller than 1e-9 of the row's natural magnitude (g for accelerations, g / R
     // for angular accelerations, omega for angle rates) are treated as zero in the step check.
+    let g = avg.vehicle().gravity();
+    let len = avg.vehicle().spec.wing.length_m;
+    let om = scales[3];
+    let row_scale = [g, g, g, g / len, g / len, g / len, om, om];
+    let mut a = [[0.0; 8]; 8];
+    let mut b = [[0.0; 10]; 8];
+    let mut step_check: f64 = 0.0;
+    let motion = BodyMotion {
+        velocity_m_s: Vector3::new(x0[0], x0[1], x0[2]),
+        rates_rad_s: Vector3::new(x0[3], x0[4], x0[5]),
+    };
+    let l0 = avg.load(&motion, &trim.inputs)?;
+    for (j, s) in State::FULL.iter().enumerate() {
+        let h = RELATIVE_STEP * scales[s.index()];
+        let floor = row_scale.map(|r| 1e-9 * r / scales[j]);
+        let (col, check) = derivative(h, &floor, |dh| {
+            let mut x = x0;
+            x[j] += dh;
+            if j < 6 {
+                rhs(avg, &x, &trim.inputs)
+            } else {
+                Ok(rhs_with(avg, &x, &l0))
+            }
+        })?;
+        step_check = step_check.max(check);
+        for i in 0..8 {
+            a[i][j] = col[i];
+        }
+    }
+    let all_inputs = StateSet::Full.inputs();
+    // The two lists are in the same per-wing order (eq 3.2's x_c and x_d of one quantity).
+    let pairs = Input::ALL_COLLECTIVE
+        .iter()
+        .zip(Input::ALL_DIFFERENTIAL.iter());
+    for (slot, (inp, diff)) in pairs.enumerate() {
+        let scale = input_scale(trim, *inp);
+        let h = RELATIVE_STEP * scale;
+        // Each wing's load derivative in its own input `slot`.
+        let mut per_wing = [Load::default(); 2];
+        for (w, side) in Side::BOTH.into_iter().enumerate() {
+            let wing = trim.inputs.side(side);
+            let force_floor = 1e-9 * avg.vehicle().weight_n() / scale;
+            let (d, check) = load_derivative(h, force_floor, force_floor * len, |dh| {
+                avg.side_load(side, &wing.perturbed(slot, dh), &motion)
+            })?;
+            step_check = step_check.max(check);
+            per_wing[w] = d;
+        }
+        let columns = [
+            (*inp, per_wing[0] + per_wing[1]),
+            (*diff, per_wing[0] + per_wing[1] * -1.0),
+        ];
+        for (input, dl) in columns {
+            let col = chain_column(avg, &x0, &l0, &dl, h);
+            let j = all_inputs
+                .iter()
+                .position(|x| *x == input)
+                .expect("every input is in the full set");
+            for i in 0..8 {
+                b[i][j] = col[i];
+            }
+        }
+    }
+    let entries = a.iter().flatten().chain(b.iter().flatten());
+    if let Some(&x) = entries.clone().find(|x| !x.is_finite()) {
+        return Err(FlightError::NotFinite {
+            what: "a stability or control derivative".into(),
+            value: x,
+            context: "the linearization at trim".into(),
+        });
+    }
+    Ok(Jacobians { a, b, step_check })
+}
+
+/// The Richardson-combined central difference of a load (as [`derivative`] for the
+/// right-hand side) and the relative difference between the steps, over the force and
+/// moment components above `force_floor` and `moment_floor`.
+fn load_derivative<F>(
+    h: f64,
+    force_floor: f64,
+    moment_floor: f64,
+    mut f: F,
+) -> Result<(Load, f64), FlightError>
+where
+    F: FnMut(f64) -> Result<Load, FlightError>,
+{
+    let mut central =
+        |h: f64| -> Result<Load, FlightError> { Ok((f(h)? + f(-h)? * -1.0) * (0.5 / h)) };
+    let d1 = central(h)?;
+    let d2 = central(0.5 * h)?;
+    let out = (d2 * 4.0 + d1 * -1.0) * (1.0 / 3.0);
+    let mut worst: f64 = 0.0;
+    let pairs = [
+        (out.force_n, d1.force_n - d2.force_n, force_floor),
+        (out.moment_n_m, d1.moment_n_m - d2.moment_n_m, moment_floor),
+    ];
+    for (value, diff, floor) in pairs {
+        for k in 0..3 {
+            if value[k].abs() > floor {
+                worst = worst.max(diff[k].abs() / value[k].abs());
+            }
+        }
+    }
+    Ok((out, worst))
+}
+
+/// The Jacobians by Richardson-combined central differences of the whole averaged model in
+/// every state and input (both wings averaged for each), as this module computed them
+/// before [`jacobians`] split the attitude and input columns: the reference the tests hold
+/// [`jacobians`] to.
+///
+/// # Errors
+/// As [`jacobians`].
+pub fn jacobians_by_differences(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
+    let x0 = state_vector(trim);
+    let scales = state_scales(avg, trim);
     let g = avg.vehicle().gravity();
     let len = avg.vehicle().spec.wing.length_m;
     let om = scales[3];
@@ -250,8 +406,7 @@ pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> 
             a[i][j] = col[i];
         }
     }
-    let all_inputs = StateSet::Full.inputs();
-    for (j, inp) in all_inputs.iter().enumerate() {
+    for (j, inp) in StateSet::Full.inputs().iter().enumerate() {
         let scale = input_scale(trim, *inp);
         let h = RELATIVE_STEP * scale;
         let floor = row_scale.map(|r| 1e-9 * r / scale);
@@ -262,14 +417,6 @@ pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> 
         for i in 0..8 {
             b[i][j] = col[i];
         }
-    }
-    let entries = a.iter().flatten().chain(b.iter().flatten());
-    if let Some(&x) = entries.clone().find(|x| !x.is_finite()) {
-        return Err(FlightError::NotFinite {
-            what: "a stability or control derivative".into(),
-            value: x,
-            context: "the linearization at trim".into(),
-        });
     }
     Ok(Jacobians { a, b, step_check })
 }

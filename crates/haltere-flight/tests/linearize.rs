@@ -384,3 +384,104 @@ fn infeasible_trim_says_what_is_needed() {
         other => panic!("{other}"),
     }
 }
+
+/// The Jacobians with the attitude columns taken at the trim load and the inputs
+/// differenced wing by wing equal the Richardson differences of the whole averaged model in
+/// every state and input (the method they replace), to 1e-11 of each column's scale.
+///
+/// Why 1e-11: both take the same differences at the same steps of the same averaged
+/// model; the attitude columns are the same arithmetic, and a wing's perturbed input differs
+/// from the old `x_c + h + x_d` only by the rounding of the sum (an ulp of the input), which
+/// moves a difference at the relative step 1e-3 by about 1e-16 / 1e-3 = 1e-13 of its
+/// scale; splitting the sum over the wings adds rounding of the same order. A wrong
+/// split (a sign of the differential column, a missed wing) is of order 1. The column scale
+/// is the row's natural magnitude over the variable's, as in the step check, so that zeros
+/// of symmetry compare as zeros. Covered: the embedded vehicles (hover and Calliphora's
+/// forward-flight trim), spanwise flow, rotational circulation and added mass.
+#[test]
+fn split_jacobians_equal_the_differenced_model() {
+    use haltere_flight::linearize::jacobians_by_differences;
+    let with_switch = |key: &str| {
+        Vehicle::load("drosophila-male")
+            .unwrap()
+            .with_params(&[(key, toml::Value::Boolean(true))])
+            .unwrap()
+    };
+    let cases: Vec<(&str, Vehicle, AverageSettings, f64)> = vec![
+        (
+            "drosophila-male",
+            Vehicle::load("drosophila-male").unwrap(),
+            AverageSettings::default(),
+            0.0,
+        ),
+        (
+            "calliphora",
+            Vehicle::load("calliphora").unwrap(),
+            AverageSettings::default(),
+            1.0,
+        ),
+        (
+            "spanwise flow",
+            Vehicle::load("drosophila-male").unwrap(),
+            AverageSettings {
+                aero: AeroOptions {
+                    spanwise_flow: true,
+                    ..AeroOptions::default()
+                },
+                ..AverageSettings::default()
+            },
+            0.0,
+        ),
+        (
+            "rotational circulation",
+            with_switch("aero.rotational_circulation"),
+            AverageSettings::default(),
+            0.0,
+        ),
+        (
+            "added mass",
+            with_switch("aero.added_mass"),
+            AverageSettings::default(),
+            0.0,
+        ),
+    ];
+    for (name, v, settings, speed) in cases {
+        let avg = Averager::new(&v, settings).unwrap();
+        let t = trim(&avg, &TrimRequest::for_vehicle(&v, speed)).unwrap();
+        let fast = jacobians(&avg, &t).unwrap();
+        let slow = jacobians_by_differences(&avg, &t).unwrap();
+        let g = v.gravity();
+        let len = v.spec.wing.length_m;
+        let c = t.inputs.collective;
+        let om = 2.0 * std::f64::consts::PI * c.f_hz * c.stroke_amplitude_rad;
+        let tip = om * len;
+        let row = [g, g, g, g / len, g / len, g / len, om, om];
+        let state_scale = [tip, tip, tip, om, om, om, 1.0, 1.0];
+        let input_scale = |j: usize| if j % 5 == 0 { c.f_hz } else { 1.0 };
+        let mut worst: f64 = 0.0;
+        for (i, row_scale) in row.iter().enumerate() {
+            let columns = (0..18).map(|j| {
+                if j < 8 {
+                    ("A", j, fast.a[i][j], slow.a[i][j], state_scale[j])
+                } else {
+                    (
+                        "B",
+                        j - 8,
+                        fast.b[i][j - 8],
+                        slow.b[i][j - 8],
+                        input_scale(j - 8),
+                    )
+                }
+            });
+            for (m, j, ours, reference, scale) in columns {
+                let d = (ours - reference).abs() / (row_scale / scale);
+                worst = worst.max(d);
+                assert!(
+                    d <= 1e-11,
+                    "{name}: {m}[{i}][{j}] {ours} vs {reference} ({d:e})"
+                );
+            }
+        }
+        println!("{name}: worst difference {worst:e} of the column scale");
+    }
+}
