@@ -265,12 +265,15 @@ pub fn decimate(x: &[f64], factor: usize) -> Result<Vec<f64>, SysidError> {
             x[i as usize]
         }
     };
+    // The reflected record laid out once, so the filter is a plain dot product per output
+    // sample (the same products summed in the same order as indexing through `at`).
+    let extended: Vec<f64> = (-(half as isize)..n + half as isize).map(at).collect();
     Ok((0..x.len())
         .step_by(factor)
         .map(|k| {
             h.iter()
-                .enumerate()
-                .map(|(i, hi)| hi * at(k as isize + i as isize - half as isize))
+                .zip(&extended[k..k + taps])
+                .map(|(hi, xi)| hi * xi)
                 .sum()
         })
         .collect())
