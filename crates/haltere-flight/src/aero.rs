@@ -312,9 +312,11 @@ fn element_velocity(
 /// perturbation velocities, the body's; the flow in the chordwise plane
 /// (`e_stroke`, `e_normal`) sets the angle of attack against the chord line at `alpha_g`.
 ///
-/// This is the batched kernel ([`WingPose::load`]): [`LANES`] elements at a time as structure-of-arrays, branch-free,
-/// with the transcendental functions of [`crate::fastmath`], compiled for the CPU's widest
-/// SIMD at run time ([`pulp::Arch::dispatch`]: AVX2 where present, SSE2 on any x86-64). It
+/// This is the batched kernel ([`WingPose::load`]): [`LANES`] elements at a time as
+/// structure-of-arrays, branch-free, with fused multiply-adds and the transcendental
+/// functions of [`crate::fastmath`], in AVX2 registers where the CPU has AVX2 and FMA
+/// ([`pulp::Arch::dispatch`]), else one lane at a time (where `f64::mul_add` computes the
+/// fused operations, correctly rounded but slowly: x86-64 CPUs without FMA predate 2013). It
 /// equals the element-by-element reference [`wing_load_at_scalar`] to `1e-12` of the load's
 /// scale (in practice to a few `1e-16`; see the tests), and gives the same bits on every
 /// instruction set.
@@ -482,8 +484,8 @@ impl<'a> WingFrame<'a> {
                 let (f_t, f_n) = self.element(s, r[j], area[j], chord_area[j]);
                 acc[0][j] = s.add_f64s(acc[0][j], f_t);
                 acc[1][j] = s.add_f64s(acc[1][j], f_n);
-                acc[2][j] = s.add_f64s(acc[2][j], s.mul_f64s(r[j], f_t));
-                acc[3][j] = s.add_f64s(acc[3][j], s.mul_f64s(r[j], f_n));
+                acc[2][j] = s.mul_add_f64s(r[j], f_t, acc[2][j]);
+                acc[3][j] = s.mul_add_f64s(r[j], f_n, acc[3][j]);
             }
         }
         acc.map(|a| {
@@ -503,57 +505,45 @@ impl<'a> WingFrame<'a> {
         chord_area: S::f64s,
     ) -> (S::f64s, S::f64s) {
         let k = |c: f64| s.splat_f64s(c);
-        let (add, sub, mul) = (
-            |a, b| s.add_f64s(a, b),
-            |a, b| s.sub_f64s(a, b),
-            |a, b| s.mul_f64s(a, b),
-        );
+        let mul = |a, b| s.mul_f64s(a, b);
+        // a * b + c, fused (correctly rounded on every instruction set).
+        let fma = |a, b, c| s.mul_add_f64s(a, b, c);
         let neg = |a| s.xor_f64s(a, k(-0.0));
-        let u_t = add(k(self.a_t), mul(k(self.b_t), r));
-        let u_n = add(k(self.a_n), mul(k(self.b_n), r));
-        let speed2_chord = add(mul(u_t, u_t), mul(u_n, u_n));
+        let u_t = fma(k(self.b_t), r, k(self.a_t));
+        let u_n = fma(k(self.b_n), r, k(self.a_n));
+        let speed2_chord = fma(u_t, u_t, mul(u_n, u_n));
         let still = s.equal_f64s(speed2_chord, k(0.0));
         let speed2_chord = s.select_f64s(still, k(1.0), speed2_chord);
         let speed2 = if self.spanwise {
-            let u_s = add(k(self.a_s), mul(k(self.b_s), r));
-            add(speed2_chord, mul(u_s, u_s))
+            let u_s = fma(k(self.b_s), r, k(self.a_s));
+            fma(u_s, u_s, speed2_chord)
         } else {
             speed2_chord
         };
         let speed_chord = s.sqrt_f64s(speed2_chord);
         let (dt, dn) = (s.div_f64s(u_t, speed_chord), s.div_f64s(u_n, speed_chord));
         let (n_t, n_n) = (k(self.n_t), k(self.n_n));
-        let un = add(mul(u_t, n_t), mul(u_n, n_n));
-        let uc = add(mul(u_t, k(self.pose.c_t)), mul(u_n, k(self.pose.c_n)));
+        let un = fma(u_t, n_t, mul(u_n, n_n));
+        let uc = fma(u_t, k(self.pose.c_t), mul(u_n, k(self.pose.c_n)));
         // The folded angle of attack in [0, pi/2] and the coefficients of eq 3.4 and 3.6,
         // their sinusoids shifted by pi/2 onto |y| <= 1.75:
         // sin(2.13 a - 7.20 deg) = cos(2.13 a - 97.20 deg),
         // cos(2.04 a - 9.82 deg) = -sin(2.04 a - 99.82 deg).
         let alpha = fastmath::atan2_nonneg_lanes(s, s.abs_f64s(un), s.abs_f64s(uc));
-        let cl = add(
-            k(0.225),
-            mul(
-                k(1.58),
-                fastmath::cos_small_lanes(s, sub(mul(k(2.13), alpha), k(CL_SHIFT))),
-            ),
-        );
-        let cd = add(
-            k(1.92),
-            mul(
-                k(1.55),
-                fastmath::sin_small_lanes(s, sub(mul(k(2.04), alpha), k(CD_SHIFT))),
-            ),
-        );
+        let cl_phase = fma(k(2.13), alpha, k(-CL_SHIFT));
+        let cd_phase = fma(k(2.04), alpha, k(-CD_SHIFT));
+        let cl = fma(k(1.58), fastmath::cos_small_lanes(s, cl_phase), k(0.225));
+        let cd = fma(k(1.55), fastmath::sin_small_lanes(s, cd_phase), k(1.92));
         // Lift is perpendicular to the flow, on the side the plate deflects it from.
-        let flip = s.less_than_f64s(mul(un, add(mul(neg(dn), n_t), mul(dt, n_n))), k(0.0));
+        let flip = s.less_than_f64s(mul(un, fma(neg(dn), n_t, mul(dt, n_n))), k(0.0));
         let l_t = s.select_f64s(flip, dn, neg(dn));
         let l_n = s.select_f64s(flip, neg(dt), dt);
         let q_area = mul(mul(k(self.pose.half_rho), speed2), area);
         // Rotational circulation (see the reference): -C_rot rho U c^2 omega sign(uc) n.
         let sign_uc = s.or_f64s(s.and_f64s(uc, k(-0.0)), k(1.0));
         let f_rot = mul(mul(mul(k(self.pose.rot), speed_chord), chord_area), sign_uc);
-        let f_t = add(mul(q_area, add(mul(cl, l_t), mul(cd, dt))), mul(n_t, f_rot));
-        let f_n = add(mul(q_area, add(mul(cl, l_n), mul(cd, dn))), mul(n_n, f_rot));
+        let f_t = fma(q_area, fma(cl, l_t, mul(cd, dt)), mul(n_t, f_rot));
+        let f_n = fma(q_area, fma(cl, l_n, mul(cd, dn)), mul(n_n, f_rot));
         (
             s.select_f64s(still, k(0.0), f_t),
             s.select_f64s(still, k(0.0), f_n),
@@ -758,9 +748,9 @@ mod tests {
 
     #[test]
     fn batched_kernel_gives_the_same_bits_without_simd() {
-        // The kernel uses no fused multiply-add and IEEE division and square root are
-        // correctly rounded, so the four AVX2 lanes and four one-lane passes on
-        // `pulp::Scalar` agree to the bit.
+        // Every lane operation of the kernel, fused multiply-adds included, is correctly
+        // rounded, so the four AVX2 lanes and four one-lane passes on `pulp::Scalar` agree
+        // to the bit.
         let v = Vehicle::load("drosophila-male").unwrap();
         let el = v.blade_elements(13).unwrap();
         let mut d = Draw(12345);

@@ -9,8 +9,9 @@
 //! vector `atan2` and `sin_cos` but selects its instruction set at compile time (no runtime
 //! AVX2 dispatch on a baseline x86-64 build), and no crate we know of offers a vectorised f64
 //! `atan2` with a stated error bound on stable Rust. These functions are plain lane
-//! arithmetic (selects, `+ - * /`, no fused multiply-add), so every instruction set gives
-//! the same bits.
+//! arithmetic (selects, `+ - * /` and fused multiply-adds, which are correctly rounded
+//! whether the CPU fuses them, as AVX2 machines do, or `f64::mul_add` computes them), so
+//! every instruction set gives the same bits.
 //!
 //! Error bounds, each measured against `libm` over its whole domain in the tests below:
 //! - [`atan2_nonneg`]: `|error| <= 4.5e-16` rad (2 ulp of pi/2) for `y, x >= 0`.
@@ -83,7 +84,7 @@ pub fn atan2_nonneg_lanes<S: pulp::Simd>(s: S, y: S::f64s, x: S::f64s) -> S::f64
     let horner = |coeffs: &[f64]| {
         let mut p = k(coeffs[coeffs.len() - 1]);
         for &c in coeffs[..coeffs.len() - 1].iter().rev() {
-            p = s.add_f64s(k(c), s.mul_f64s(w, p));
+            p = s.mul_add_f64s(w, p, k(c));
         }
         p
     };
@@ -91,7 +92,7 @@ pub fn atan2_nonneg_lanes<S: pulp::Simd>(s: S, y: S::f64s, x: S::f64s) -> S::f64
     let odd = [AT[1], AT[3], AT[5], AT[7], AT[9]];
     let s1 = s.mul_f64s(z2, horner(&even));
     let s2 = s.mul_f64s(w, horner(&odd));
-    let at = s.add_f64s(base, s.sub_f64s(z, s.mul_f64s(z, s.add_f64s(s1, s2))));
+    let at = s.add_f64s(base, s.negate_mul_add_f64s(z, s.add_f64s(s1, s2), z));
     s.select_f64s(swap, s.sub_f64s(k(FRAC_PI_2), at), at)
 }
 
@@ -115,7 +116,7 @@ fn alternating<S: pulp::Simd>(s: S, z: S::f64s, first: usize, last: usize) -> S:
     let mut n = last;
     while n > first {
         n -= 2;
-        p = s.sub_f64s(s.splat_f64s(c[n]), s.mul_f64s(z, p));
+        p = s.negate_mul_add_f64s(z, p, s.splat_f64s(c[n]));
     }
     p
 }
