@@ -142,12 +142,20 @@ impl WingAxes {
     /// The axes for stroke `phi`, deviation `theta`, stroke-plane inclination `beta` and
     /// side sign `sigma` (+1 right, -1 left).
     pub fn new(phi: f64, theta: f64, beta: f64, sigma: f64) -> Self {
-        let (x_p, z_p) = stroke_plane_axes(beta);
+        Self::from_sin_cos(phi.sin_cos(), theta.sin_cos(), beta.sin_cos(), sigma)
+    }
+
+    /// [`WingAxes::new`] from the `(sin, cos)` of `phi`, `theta` and `beta`.
+    pub fn from_sin_cos(
+        (sphi, cphi): (f64, f64),
+        (sth, cth): (f64, f64),
+        (sb, cb): (f64, f64),
+        sigma: f64,
+    ) -> Self {
+        let (x_p, z_p) = (Vector3::new(cb, 0.0, -sb), Vector3::new(sb, 0.0, cb));
         let y_p = Vector3::new(0.0, 1.0, 0.0);
-        let (sphi, cphi) = phi.sin_cos();
         let radial = x_p * sphi + y_p * (sigma * cphi);
         let stroke = x_p * cphi - y_p * (sigma * sphi);
-        let (sth, cth) = theta.sin_cos();
         Self {
             span: radial * cth - z_p * sth,
             stroke,
@@ -364,12 +372,12 @@ impl WingPose {
     /// The pose of the wing on `side` in state `ws` with stroke-plane inclination `beta`.
     pub fn new(vehicle: &Vehicle, ws: &WingState, beta: f64, side: Side) -> Self {
         let sigma = side.sign();
-        let (sa, ca) = ws.alpha_g.sin_cos();
+        let [phi, theta, beta, (sa, ca)] = pose_sin_cos([ws.phi, ws.theta, beta, ws.alpha_g]);
         let aero = &vehicle.spec.aero;
         Self {
-            axes: WingAxes::new(ws.phi, ws.theta, beta, sigma),
+            axes: WingAxes::from_sin_cos(phi, theta, beta, sigma),
             hinge: vehicle.hinge(sigma),
-            phi_rate: ws.phi_dot * ws.theta.cos(),
+            phi_rate: ws.phi_dot * theta.1,
             theta_dot: ws.theta_dot,
             c_t: ca,
             c_n: sa,
@@ -391,6 +399,52 @@ impl WingPose {
             elements,
         });
         frame.load(sums)
+    }
+}
+
+/// `(sin, cos)` of a pose's four angles (stroke, deviation, stroke plane, pitch), in one
+/// SIMD pass of [`fastmath`]'s polynomials when they are in its range: `|angle| <= 1.75`
+/// rad for the first three, and the pitch through `sin a = cos(a - pi/2)`,
+/// `cos a = -sin(a - pi/2)` for `|a - pi/2| <= 1.75`, which covers every pitch in
+/// `[-0.18, 3.32]` rad. Otherwise (a stroke beyond 100 deg, say) libm's, angle by angle. The
+/// polynomials' error is `<= 4.5e-16` against libm; the shift by `pi/2` adds at most an ulp
+/// of the angle.
+fn pose_sin_cos(angles: [f64; 4]) -> [(f64, f64); 4] {
+    let reduced = [
+        angles[0],
+        angles[1],
+        angles[2],
+        angles[3] - std::f64::consts::FRAC_PI_2,
+    ];
+    if reduced.iter().all(|a| a.abs() <= 1.75) {
+        let (s, c) = arch().dispatch(SinCos4(reduced));
+        [(s[0], c[0]), (s[1], c[1]), (s[2], c[2]), (c[3], -s[3])]
+    } else {
+        angles.map(f64::sin_cos)
+    }
+}
+
+/// [`pose_sin_cos`]'s lanes as a [`pulp::WithSimd`] operation (see [`Sums`]).
+struct SinCos4([f64; 4]);
+
+impl pulp::WithSimd for SinCos4 {
+    type Output = ([f64; 4], [f64; 4]);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, s: S) -> ([f64; 4], [f64; 4]) {
+        const { assert!(4 % S::F64_LANES == 0 && S::F64_LANES <= 4) };
+        let mut sin = [0.0; 4];
+        let mut cos = [0.0; 4];
+        let (x, _) = S::as_simd_f64s(&self.0);
+        let (sv, _) = S::as_mut_simd_f64s(&mut sin);
+        for (o, &y) in sv.iter_mut().zip(x) {
+            *o = fastmath::sin_small_lanes(s, y);
+        }
+        let (cv, _) = S::as_mut_simd_f64s(&mut cos);
+        for (o, &y) in cv.iter_mut().zip(x) {
+            *o = fastmath::cos_small_lanes(s, y);
+        }
+        (sin, cos)
     }
 }
 
@@ -744,6 +798,36 @@ mod tests {
             worst > 0.0 && worst <= 1e-13,
             "worst relative difference {worst:e}"
         );
+    }
+
+    /// The pose's polynomial sines and cosines equal libm's within the polynomials' bound
+    /// plus the ulp of the pitch's shift by pi/2 (6.7e-16 in all), in range and, through
+    /// the fallback, out of it (a pitch below -0.18 rad, a stroke beyond 1.75 rad).
+    #[test]
+    fn pose_sines_and_cosines_are_libms() {
+        let mut d = Draw(777);
+        let mut polynomial = 0;
+        for case in 0..20_000 {
+            let wide = case % 10 == 0;
+            let angles = [
+                if wide { 2.5 } else { 1.7 } * d.next(),
+                0.5 * d.next(),
+                1.7 * d.next(),
+                1.6 + 1.7 * d.next(),
+            ];
+            let reduced_ok = angles[..3].iter().all(|a| a.abs() <= 1.75)
+                && (angles[3] - std::f64::consts::FRAC_PI_2).abs() <= 1.75;
+            polynomial += usize::from(reduced_ok);
+            for (k, (s, c)) in pose_sin_cos(angles).into_iter().enumerate() {
+                let (ls, lc) = angles[k].sin_cos();
+                assert!(
+                    (s - ls).abs() <= 6.7e-16 && (c - lc).abs() <= 6.7e-16,
+                    "angle {}: ({s}, {c}) against ({ls}, {lc})",
+                    angles[k]
+                );
+            }
+        }
+        assert!(polynomial > 15_000 && polynomial < 20_000, "{polynomial}");
     }
 
     #[test]
