@@ -71,19 +71,40 @@ pub struct TfData {
     pub coherence: Vec<f64>,
 }
 
-/// Picks, for every output/input pair of `frf`, up to `points` log-spaced frequencies in
-/// `[min_hz, max_hz]` among those with coherence `>= coherence_min` (the nearest such grid
-/// frequency to each log-spaced target, without repeats). With `contiguous`, only the
-/// longest coherent band counts: the longest run with no gap over [`MAX_GAP_STEPS`] grid
-/// steps, which leaves out isolated points that noise lifted over the threshold (their
-/// magnitudes are biased upward). Pairs without any usable frequency are returned as
-/// errors in the second list, so a caller can warn and go on.
+/// Which of a response's coherent frequencies [`select`] fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Picks {
+    /// Up to `n` log-spaced frequencies, CIFER's `n_w` (Tischler and Remple 2012, sec
+    /// 11.3): the nearest coherent grid frequency to each log-spaced target, without
+    /// repeats. For responses on a grid much finer than their resolution (the composite's),
+    /// whose neighbouring points rest on the same data.
+    LogSpaced(usize),
+    /// Every coherent frequency at least `spacing` grid steps after the last one taken,
+    /// from the lowest up. For the local estimator ([`crate::local`]) with `spacing = 2n +
+    /// 1`: its estimates that many bins apart are fitted to disjoint sets of DFT bins, and
+    /// the DFT of the output noise at distinct bins is uncorrelated (exactly for white
+    /// noise over the whole record, asymptotically in the record length for noise with a
+    /// smooth spectrum; Pintelon and Schoukens 2012), so the points are statistically
+    /// independent, as the bounds of [`fit`] assume; and the fit uses every independent
+    /// estimate of the band rather than a few of them.
+    Independent {
+        /// Grid steps between points, at least 1.
+        spacing: usize,
+    },
+}
+
+/// Picks, for every output/input pair of `frf`, the frequencies `picks` asks for in
+/// `[min_hz, max_hz]` among those with coherence `>= coherence_min`. With `contiguous`,
+/// only the longest coherent band counts: the longest run with no gap over
+/// [`MAX_GAP_STEPS`] grid steps, which leaves out isolated points that noise lifted over
+/// the threshold (their magnitudes are biased upward). Pairs without any usable frequency
+/// are returned as errors in the second list, so a caller can warn and go on.
 pub fn select(
     frf: &Frf,
     min_hz: f64,
     max_hz: f64,
     coherence_min: f64,
-    points: usize,
+    picks: Picks,
     names: (&[String], &[String]),
     contiguous: bool,
 ) -> (Vec<TfData>, Vec<SysidError>) {
@@ -116,27 +137,18 @@ pub fn select(
                 });
                 continue;
             };
-            let (f_lo, f_hi) = (frf.freq_hz[lo], frf.freq_hz[hi]);
-            let mut chosen: Vec<usize> = Vec::new();
-            for t in 0..points {
-                let frac = if points > 1 {
-                    t as f64 / (points - 1) as f64
-                } else {
-                    0.0
-                };
-                let target = f_lo * (f_hi / f_lo).powf(frac);
-                let k = *usable
-                    .iter()
-                    .min_by(|a, b| {
-                        let da = (frf.freq_hz[**a] / target).ln().abs();
-                        let db = (frf.freq_hz[**b] / target).ln().abs();
-                        da.total_cmp(&db)
-                    })
-                    .expect("usable is not empty");
-                if !chosen.contains(&k) {
-                    chosen.push(k);
+            let chosen = match picks {
+                Picks::LogSpaced(points) => log_spaced(frf, &usable, points, lo, hi),
+                Picks::Independent { spacing } => {
+                    let mut chosen: Vec<usize> = Vec::new();
+                    for &k in &usable {
+                        if chosen.last().is_none_or(|&l| k - l >= spacing.max(1)) {
+                            chosen.push(k);
+                        }
+                    }
+                    chosen
                 }
-            }
+            };
             data.push(TfData {
                 output: o,
                 input: i,
@@ -147,6 +159,33 @@ pub fn select(
         }
     }
     (data, skipped)
+}
+
+/// The usable grid index nearest (in log frequency) to each of `points` log-spaced targets
+/// from `frf.freq_hz[lo]` to `frf.freq_hz[hi]`, without repeats.
+fn log_spaced(frf: &Frf, usable: &[usize], points: usize, lo: usize, hi: usize) -> Vec<usize> {
+    let (f_lo, f_hi) = (frf.freq_hz[lo], frf.freq_hz[hi]);
+    let mut chosen: Vec<usize> = Vec::new();
+    for t in 0..points {
+        let frac = if points > 1 {
+            t as f64 / (points - 1) as f64
+        } else {
+            0.0
+        };
+        let target = f_lo * (f_hi / f_lo).powf(frac);
+        let k = *usable
+            .iter()
+            .min_by(|a, b| {
+                let da = (frf.freq_hz[**a] / target).ln().abs();
+                let db = (frf.freq_hz[**b] / target).ln().abs();
+                da.total_cmp(&db)
+            })
+            .expect("usable is not empty");
+        if !chosen.contains(&k) {
+            chosen.push(k);
+        }
+    }
+    chosen
 }
 
 /// Grid steps a coherent band may skip: four steps of the default grid (a quarter of the

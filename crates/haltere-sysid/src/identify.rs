@@ -25,7 +25,9 @@ pub struct Settings {
     pub grid_points: usize,
     /// Coherence threshold for fitted points.
     pub coherence_min: f64,
-    /// Points per transfer function, `n_w`.
+    /// Points per transfer function, `n_w`, of the composite estimator's responses
+    /// ([`fit::Picks::LogSpaced`]). The local estimator's are every coherent bin `2n + 1`
+    /// apart ([`fit::Picks::Independent`]), whatever this says.
     pub points: usize,
     /// Fit only each response's longest contiguous coherent band (see
     /// [`fit::select`]).
@@ -144,14 +146,23 @@ pub fn responses(record: &Record, settings: &Settings) -> Result<Frf, SysidError
 
 /// Selected points of every transfer function the structure connects
 /// ([`Structure::connects`]), and those of its pairs skipped for lack of coherence (a pair
-/// the structure cannot produce is not fitted, so its coherence is no news).
+/// the structure cannot produce is not fitted, so its coherence is no news). The
+/// composite's responses give [`Settings::points`] log-spaced points each; the local
+/// estimator's, every coherent bin `2n + 1` apart, the independent ones
+/// ([`fit::Picks`]).
 pub fn points(frf: &Frf, s: &Structure, settings: &Settings) -> (Vec<TfData>, Vec<SysidError>) {
+    let picks = match settings.estimator {
+        Estimator::Composite => fit::Picks::LogSpaced(settings.points),
+        Estimator::Local(model) => fit::Picks::Independent {
+            spacing: 2 * model.half_width_for(frf.n_inputs) + 1,
+        },
+    };
     let (data, mut skipped) = fit::select(
         frf,
         settings.min_hz,
         settings.max_hz,
         settings.coherence_min,
-        settings.points,
+        picks,
         (&s.outputs, &s.inputs),
         settings.contiguous_band,
     );
@@ -187,6 +198,7 @@ pub fn identify(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::local::LocalModel;
     use crate::structure::StructureFile;
     use num_complex::Complex64;
 
@@ -221,6 +233,48 @@ start = { a = -1.0, b = -2.0, c = 1.0 }
             random_error: vec![0.01; 2 * nf],
             averages: vec![10.0; nf],
         }
+    }
+
+    /// The local estimator's responses are fitted at every coherent bin `2n + 1` apart,
+    /// from the lowest coherent one, skipping incoherent bins; the composite's at
+    /// [`Settings::points`] log-spaced ones.
+    #[test]
+    fn local_responses_give_independent_bins() {
+        let (_, s) = StructureFile::parse(CUT, std::path::Path::new(".")).expect("valid");
+        let nf = 200;
+        let mut frf = Frf {
+            freq_hz: (0..nf).map(|k| 0.5 + k as f64 * 0.02).collect(),
+            n_inputs: 1,
+            n_outputs: 2,
+            h: vec![Complex64::new(1.0, -1.0); 2 * nf],
+            coherence: vec![0.9; 2 * nf],
+            multiple_coherence: vec![0.9; 2 * nf],
+            random_error: vec![0.01; 2 * nf],
+            averages: vec![3.0; nf],
+        };
+        // Bins 0-2 and 50-59 of x/d fall under the threshold.
+        for k in (0..3).chain(50..60) {
+            frf.coherence[k] = 0.1;
+        }
+        let mut settings = Settings::for_record(50.0, 0.5, 5.0);
+        let model = LocalModel::default();
+        settings.estimator = Estimator::Local(model);
+        let spacing = 2 * model.half_width_for(1) + 1;
+        let (data, _) = points(&frf, &s, &settings);
+        let f = &data[0].freq_hz;
+        let k: Vec<usize> = f
+            .iter()
+            .map(|f| ((f - 0.5) / 0.02).round() as usize)
+            .collect();
+        // From the first coherent bin up, one every `spacing`; after the gap, the first
+        // coherent bin at least `spacing` past the last one taken.
+        let mut want: Vec<usize> = (3..50).step_by(spacing).collect();
+        let next = (want[want.len() - 1] + spacing).max(60);
+        want.extend((next..nf).step_by(spacing));
+        assert_eq!(k, want);
+        settings.estimator = Estimator::Composite;
+        let (data, _) = points(&frf, &s, &settings);
+        assert_eq!(data[0].freq_hz.len(), settings.points);
     }
 
     /// A pair the structure cannot produce is neither fitted (however coherent its

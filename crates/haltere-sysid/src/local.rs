@@ -64,6 +64,16 @@
 //! neighbourhood's RMS, whose noise is that of `2n + 1` estimates, under 0.2 bounds
 //! (`tests/hold_sweep.rs`).
 //!
+//! # Which bins are fitted
+//! Neighbouring bins' estimates share `2n` of their `2n + 1` bins, so they are not
+//! independent, and each is no more precise than its own neighbourhood makes it. A fit to
+//! 20 log-spaced bins used 20 such estimates out of the hundreds a long record holds, and
+//! on the sweep records of `tests/identify_known.rs` its bounds were 2-6 times the
+//! composite's. Every coherent bin `2n + 1` apart is fitted instead
+//! ([`crate::fit::Picks::Independent`], which [`crate::identify::points`] uses for this
+//! estimator): those estimates rest on disjoint bins, so they are independent, as the fit's
+//! bounds assume, and together they cover the whole coherent band.
+//!
 //! The small least-squares problems are solved by nalgebra's SVD of the column-scaled
 //! regressor (a general algorithm from a well-kept crate); only the regressors are
 //! written here.
@@ -98,11 +108,27 @@ pub struct LocalModel {
 }
 
 impl Default for LocalModel {
-    /// The rational model of degree 2 with the smallest neighbourhood.
+    /// The rational model of degree 1 with the smallest neighbourhood that leaves
+    /// [`MIN_NOISE_DOF`] degrees of freedom.
+    ///
+    /// Measured with independent bins ([`crate::fit::Picks::Independent`]) against degree 2
+    /// (each with its smallest neighbourhood of 3 and of 7 degrees of freedom):
+    /// - degree 1 passes all seven checks of `tests/identify_known.rs`; degree 2 fails the
+    ///   one that the bounds fall with the noise (Z_w's bound falls 2.1-2.4-fold, not the
+    ///   2.5 asked, for a fourfold fall of the noise): its responses are the noisier (6.6
+    ///   times degree 1's relative error on the heave record at equal noise, each in its
+    ///   narrowest neighbourhood), so as the noise falls its coherent band widens (from 37
+    ///   to 45 independent bins) by points whose errors, which the CIFER cost does not
+    ///   weight by their variance, keep the bound up;
+    /// - on the hold sweep with 1 % noise (20 seeds) degree 1's bounds are a quarter of
+    ///   degree 2's (Xu 0.53 % against 2.0 %) with mean errors under 0.3 bounds, against
+    ///   0.5 (0.7 over 100 seeds: degree 2's noise bias, a phase lead; `tests/hold_sweep.rs`);
+    /// - degree 1 follows the hold sweep's unstable pair less closely: Xu 0.12 % off on the
+    ///   clean record, against 0.006 % with degree 2, both inside the 1 %.
     fn default() -> Self {
         Self {
             kind: LocalKind::Rational,
-            degree: 2,
+            degree: 1,
             half_width: None,
         }
     }
@@ -110,10 +136,13 @@ impl Default for LocalModel {
 
 /// Degrees of freedom left for each bin's noise variance by the default half-width. A
 /// complex residual with `q` degrees of freedom gives a variance estimate of relative
-/// standard deviation `1 / sqrt(q)`, 0.58 with 3; pooled over the `2n + 1` bins of a
-/// neighbourhood (see [`responses`]) that falls to about 0.17, enough to weight and
-/// threshold by, while the neighbourhood stays as narrow as the model allows.
-pub const MIN_NOISE_DOF: usize = 3;
+/// standard deviation `1 / sqrt(q)`, 0.38 with 7; pooled over the `2n + 1` bins of a
+/// neighbourhood (see [`responses`]) that falls to about 0.1. With 3, the narrowest the
+/// estimate allows, the degree-1 model's estimates were fewer-binned and noisier: on the
+/// lateral sweep of `tests/identify_known.rs` (10 % noise) Y_Phi_d came out 5-6 % low on
+/// all three seeds, 3.0 bounds on one of them; with 7, 1.7 % low on average and within 1.6
+/// bounds.
+pub const MIN_NOISE_DOF: usize = 7;
 
 impl LocalModel {
     /// Unknowns per output for `q` inputs.

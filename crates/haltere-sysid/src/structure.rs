@@ -671,7 +671,8 @@ pub struct FitSection {
     /// Coherence threshold (default 0.6).
     #[serde(default)]
     pub coherence_min: Option<f64>,
-    /// Points per transfer function (default 20).
+    /// Points per transfer function (default 20); the composite estimator only (the local
+    /// estimator fits every independent coherent bin, [`crate::fit::Picks::Independent`]).
     #[serde(default)]
     pub points: Option<usize>,
     /// Fit only each response's longest contiguous coherent band (default false).
@@ -689,7 +690,8 @@ pub struct ResponsesSection {
     /// model at each bin, [`crate::local`]).
     #[serde(default)]
     pub estimator: Option<String>,
-    /// Degree of the local model's polynomials, 1 ..= 6 (default 2); local estimators only.
+    /// Degree of the local model's polynomials, 1 ..= 6 (default 1, [`LocalModel::default`]);
+    /// local estimators only.
     #[serde(default)]
     pub degree: Option<usize>,
     /// Half-width of the local neighbourhood in DFT bins (default: the smallest leaving
@@ -824,7 +826,8 @@ impl StructureFile {
     /// [`SysidError::Structure`] naming `responses.estimator`, `responses.degree` or
     /// `responses.half_width` for an unknown estimator, a degree outside 1 ..= 6, a
     /// neighbourhood too narrow for the model's unknowns, or a degree or half-width given
-    /// to the composite estimator.
+    /// to the composite estimator; `fit.points` for a point count given to a local
+    /// estimator, which fits every independent coherent bin instead.
     pub fn estimator(&self, inputs: usize) -> Result<Estimator, SysidError> {
         let Some(r) = &self.responses else {
             return Ok(Estimator::Composite);
@@ -860,9 +863,17 @@ impl StructureFile {
                 ));
             }
         };
+        if self.fit.as_ref().is_some_and(|f| f.points.is_some()) {
+            return Err(err(
+                "fit.points",
+                "applies only to estimator = \"composite\": a local estimator fits every \
+                 coherent bin 2 half_width + 1 apart (its independent estimates)"
+                    .into(),
+            ));
+        }
         let model = LocalModel {
             kind,
-            degree: r.degree.unwrap_or(2),
+            degree: r.degree.unwrap_or(LocalModel::default().degree),
             half_width: r.half_width,
         };
         model.check(inputs).map_err(|e| match e {
@@ -1193,12 +1204,16 @@ start = { Xu = -1.0, Mu = 1.0, Mq = -2.0, Xd = 1.0, Md = 10.0 }
                 "responses.degree",
             ),
             (
-                format!("{EXAMPLE}[responses]\nestimator = \"local-rational\"\nhalf_width = 3\n"),
+                format!("{EXAMPLE}[responses]\nestimator = \"local-rational\"\nhalf_width = 2\n"),
                 "responses.half_width",
             ),
             (
                 format!("{EXAMPLE}[responses]\ndegree = 2\n"),
                 "responses.degree",
+            ),
+            (
+                format!("{EXAMPLE}[fit]\npoints = 30\n[responses]\nestimator = \"local-rational\"\n"),
+                "fit.points",
             ),
             (
                 EXAMPLE.replace("start = {", "D = [[1.0]]\nstart = {"),

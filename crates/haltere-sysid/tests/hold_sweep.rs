@@ -22,10 +22,12 @@
 //!
 //! So the cause is the windowing itself, and the cure is not to window: the local rational
 //! model of the whole record's DFT ([`haltere_sysid::local`]), which estimates the record's
-//! end transient with the response, takes every parameter to within 0.005 % on the clean
-//! record (`local_rational_model_is_unbiased_on_the_clean_record`). The local polynomial
-//! model of the same DFT leaves Mq 0.5 % off: no quadratic follows the unstable pair's
-//! response, whose half-power width (0.042 Hz) is that of the neighbourhood.
+//! end transient with the response, takes every parameter to within 0.12 % on the clean
+//! record, and to within 0.006 % with degree 2
+//! (`local_rational_model_is_unbiased_on_the_clean_record`). The local polynomial
+//! model of the same DFT (degree 2, 3 noise degrees of freedom) leaves Mq 0.5 % off: no
+//! quadratic follows the unstable pair's response, whose half-power width (0.042 Hz) is
+//! that of the neighbourhood.
 
 use std::collections::BTreeMap;
 
@@ -259,21 +261,33 @@ fn local_settings() -> Settings {
 /// noise-free record; the local rational model of the whole record's DFT
 /// ([`haltere_sysid::local`]) has no window, so none of the windows' resolution bias, and
 /// estimates the record's end transient with the response. The goal is every
-/// parameter within 1 % on a noise-free record; measured: under 0.005 % each (the same as
-/// a NumPy implementation of the same estimator gave on this record), from 0.65 and from
-/// 1.4 times the truth.
+/// parameter within 1 % on a noise-free record; measured, from 0.65 and from 1.4 times the
+/// truth: with the default model (degree 1), Xu 0.12 % off and the others under 0.04 %;
+/// with degree 2 in its narrowest neighbourhood (3 noise degrees of freedom), under
+/// 0.006 % each (the same as a NumPy implementation of that estimator gave on this
+/// record). Degree 1's single local pole follows the unstable pair's peak less closely.
 #[test]
 fn local_rational_model_is_unbiased_on_the_clean_record() {
     let fx = fixture();
     let t = truth(&fx);
     let rec = clean_record(&fx);
-    for factor in [0.65, 1.4] {
-        let s = structure(&start(&t, factor), &["u", "q", "theta"]);
-        let fit = identify::identify(&rec, &s, &local_settings()).expect("fit");
-        report(&fit, &t);
-        for p in &fit.parameters {
-            let err = p.value / t[&p.name] - 1.0;
-            assert!(err.abs() < 0.01, "{}: {:+.3} %", p.name, 100.0 * err);
+    let degree_2 = LocalModel {
+        degree: 2,
+        half_width: Some(5),
+        ..LocalModel::default()
+    };
+    for model in [LocalModel::default(), degree_2] {
+        let mut set = local_settings();
+        set.estimator = Estimator::Local(model);
+        for factor in [0.65, 1.4] {
+            let s = structure(&start(&t, factor), &["u", "q", "theta"]);
+            let fit = identify::identify(&rec, &s, &set).expect("fit");
+            eprintln!("{model:?}");
+            report(&fit, &t);
+            for p in &fit.parameters {
+                let err = p.value / t[&p.name] - 1.0;
+                assert!(err.abs() < 0.01, "{}: {:+.3} %", p.name, 100.0 * err);
+            }
         }
     }
 }
@@ -304,11 +318,14 @@ fn noisy_record(fx: &serde_json::Value, seed: u64) -> Record {
 /// 20 errors has a sampling deviation of `ratio / sqrt(20)`, 0.22 bounds at ratio 1, so a
 /// mean error over one bound is a bias, not bad luck.
 ///
-/// Measured on seeds 1-20 (and on 1-100, in parentheses): mean errors Xu +0.40 %
-/// (+0.07 %), Mu -0.11 % (+0.04 %), Mq -0.16 % (+0.10 %), Xd +0.24 % (-0.48 %), Md -0.12 %
-/// (+0.06 %), at most 0.23 (0.11) bounds; scatter/bound 1.19-1.26 (1.07-1.14).
-///
-/// Both also lie inside the issue's [0.7, 1.4].
+/// Measured on seeds 1-20 (and on 1-100, in parentheses), with the default model (degree
+/// 1, 7 noise degrees of freedom) fitted at every coherent bin `2n + 1` apart
+/// ([`haltere_sysid::fit::Picks::Independent`]): mean errors at most 0.29 (0.30) bounds;
+/// bounds Xu 0.53 %, Mu 0.19 %, Mq 0.42 %, Xd 1.7 %, Md 0.29 %; scatter/bound 0.72-1.09
+/// (0.90-1.03), inside the issue's [0.7, 1.4]. With degree 2 and 3 degrees of freedom:
+/// at most 0.48 (0.67) bounds, bounds four times larger (Xu 2.0 %), scatter/bound
+/// 0.93-1.27 (1.06-1.11); with 20 log-spaced points of that model, at most 0.23 (0.11)
+/// bounds and 1.19-1.26 (1.07-1.14).
 ///
 /// It was 0.5-1.0 bounds (Xu -1.1 %, Mq +1.1 %, Xd +2.9 %, Md +0.8 %, Md's 1.02 bounds)
 /// while the local estimator's relative error, and so its coherence, divided by each bin's

@@ -75,13 +75,16 @@ fn second_order(fit: &FitResult) -> [(f64, f64); 4] {
 /// seeds): a correct fit fails one of the four with probability about 1 %, and with the
 /// fixed seed the test is deterministic.
 ///
-/// The responses are the local rational model's of degree 1. Measured over seeds 1-20
-/// (mean error in standard deviations; scatter over the mean standard deviation): degree
-/// 1, wn -0.31 (1.06), zeta -0.35 (1.15), K -0.23 (1.39), tau -0.31 (0.94), standard
-/// deviations wn 0.31 %, zeta 0.68 %, K 0.27 %, tau 1.2 %; degree 2, wn -0.72, zeta -0.61,
-/// tau -0.98 (the phase lead of the degree-2 model's noise bias noted in
-/// `tests/hold_sweep.rs`) with standard deviations twice as large; the default composite
-/// (seeds 1-10), wn +1.27, tau -1.15: the windows' resolution bias of issue 18.
+/// The responses are the local rational model's of degree 1 (the default neighbourhood,
+/// 7 noise degrees of freedom), fitted at every coherent bin `2n + 1` apart. Measured over
+/// seeds 1-20 (mean error in standard deviations; scatter over the mean standard
+/// deviation): wn -0.02 (1.18), zeta -0.14 (1.15), K -0.31 (1.10), tau +0.18 (1.37),
+/// standard deviations wn 0.08 %, zeta 0.36 %, K 0.22 %, tau 0.40 %; with 3 degrees of
+/// freedom, wn -0.42, zeta -0.42, K -0.28, tau -0.41; degree 2, wn -1.61, zeta -1.32, tau
+/// -1.69 (the phase lead of the degree-2 model's noise bias noted in
+/// `tests/hold_sweep.rs`) with standard deviations four to five times as large; the default
+/// composite (seeds 1-10), wn +1.01, K -0.92, tau -0.89: the windows' resolution bias of
+/// issue 18.
 #[test]
 fn second_order_with_delay_from_the_structure_file() {
     let (f, s) = StructureFile::parse(
