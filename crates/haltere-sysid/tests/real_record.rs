@@ -14,6 +14,14 @@
 //! = 0.882 +- 0.016 against 0.885 +- 0.012 from the settled run ends. On the same points a
 //! first-order lag with a delay costs J = 124, past the guideline, and a third-order lag
 //! gains little (J = 10.2) with bounds of 44-50 %, past the guideline too.
+//!
+//! With the local rational estimator (default model, the half record's independent bins,
+//! 13 DFT bins apart): J = 12.5, bounds 2.1-7.1 %, Theil 0.059 fitted and 0.057 held out,
+//! static gain 0.900 +- 0.051. It predicts the held-out half as well as the composite's
+//! fit, and its bounds are 1.05-1.4 times the composite's, the gain's three times. The
+//! composite's 20 points on a 500-sample record lie closer together than its windows
+//! resolve, so they are not independent, and its bounds, which assume they are, may be
+//! the optimistic ones; one record cannot tell which.
 
 use haltere_sysid::fit::{self, FitResult};
 use haltere_sysid::identify::{self, Record, Settings};
@@ -125,8 +133,25 @@ fn run_end_gain(u: &[f64], y: &[f64], settle: usize) -> (f64, f64) {
 /// scatter).
 #[test]
 fn second_order_lag_with_delay_fits_and_predicts_the_held_out_half() {
-    let (f, s) = StructureFile::parse(&fixture("structure.toml"), std::path::Path::new("."))
-        .expect("valid structure file");
+    fits_and_predicts(&fixture("structure.toml"));
+}
+
+/// The same with the local rational estimator (its default model, fitted at the
+/// independent bins of the half record's DFT) in place of the composite.
+#[test]
+fn the_local_estimator_fits_and_predicts_it_too() {
+    let text = format!(
+        "{}\n[responses]\nestimator = \"local-rational\"\n",
+        fixture("structure.toml")
+    );
+    fits_and_predicts(&text);
+}
+
+/// The checks of [`second_order_lag_with_delay_fits_and_predicts_the_held_out_half`] on the
+/// structure file `text`.
+fn fits_and_predicts(text: &str) {
+    let (f, s) =
+        StructureFile::parse(text, std::path::Path::new(".")).expect("valid structure file");
     assert_eq!(s.params, ["a1", "a2", "b2", "tau"]);
     let fit = fit_first_half(&s, &f);
     for p in &fit.parameters {
