@@ -250,8 +250,8 @@ fn chain_column(avg: &Averager, x0: &[f64; 8], l0: &Load, dl: &Load, h: f64) -> 
 ///   own five inputs. A collective input moves both wings by the same amount and a
 ///   differential one moves them oppositely (eq 3.2), so the collective column is the sum
 ///   and the differential one the difference of the wings' derivatives, carried through
-///   the right-hand side, which is linear in the load ([`chain_column`]): 20 averages'
-///   worth of work for the ten inputs instead of 40.
+///   the right-hand side, which is linear in the load: 20 averages' worth of work for the
+///   ten inputs instead of 40.
 ///
 /// Every difference is the Richardson combination of central differences at `h` and `h/2`.
 /// The step is kept at [`RELATIVE_STEP`] on purpose: the averaged load has jumps (the lift
