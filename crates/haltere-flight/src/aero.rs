@@ -403,25 +403,32 @@ impl WingPose {
 }
 
 /// `(sin, cos)` of a pose's four angles (stroke, deviation, stroke plane, pitch), in one
-/// SIMD pass of [`fastmath`]'s polynomials when they are in its range: `|angle| <= 1.75`
-/// rad for the first three, and the pitch through `sin a = cos(a - pi/2)`,
-/// `cos a = -sin(a - pi/2)` for `|a - pi/2| <= 1.75`, which covers every pitch in
-/// `[-0.18, 3.32]` rad. Otherwise (a stroke beyond 100 deg, say) libm's, angle by angle. The
-/// polynomials' error is `<= 4.5e-16` against libm; the shift by `pi/2` adds at most an ulp
-/// of the angle.
+/// SIMD pass of [`fastmath`]'s polynomials (`|y| <= 1.75`). An angle within that range goes
+/// in as it is, which is every angle of the embedded vehicles' programs; one beyond it is
+/// reduced by a multiple `k` of pi/2 first and its `(sin, cos)` rotated back by `k` quarter
+/// turns, which covers `|angle| <= pi + 1.75`; past that, libm's, angle by angle. Error
+/// against libm: the polynomials' `4.5e-16`, plus for a reduced angle the rounding of
+/// `angle - k pi/2` (half an ulp of the angle, and `|k|` times pi/2's own 6.1e-17).
 fn pose_sin_cos(angles: [f64; 4]) -> [(f64, f64); 4] {
-    let reduced = [
-        angles[0],
-        angles[1],
-        angles[2],
-        angles[3] - std::f64::consts::FRAC_PI_2,
-    ];
-    if reduced.iter().all(|a| a.abs() <= 1.75) {
-        let (s, c) = arch().dispatch(SinCos4(reduced));
-        [(s[0], c[0]), (s[1], c[1]), (s[2], c[2]), (c[3], -s[3])]
-    } else {
-        angles.map(f64::sin_cos)
+    let quarter = |a: f64| {
+        if a.abs() <= 1.75 {
+            0.0
+        } else {
+            (a / std::f64::consts::FRAC_PI_2).round()
+        }
+    };
+    let k = angles.map(quarter);
+    let reduced: [f64; 4] = std::array::from_fn(|i| angles[i] - k[i] * std::f64::consts::FRAC_PI_2);
+    if !reduced.iter().all(|y| y.abs() <= 1.75) {
+        return angles.map(f64::sin_cos);
     }
+    let (s, c) = arch().dispatch(SinCos4(reduced));
+    std::array::from_fn(|i| match (k[i] as i64).rem_euclid(4) {
+        0 => (s[i], c[i]),
+        1 => (c[i], -s[i]),
+        2 => (-s[i], -c[i]),
+        _ => (-c[i], s[i]),
+    })
 }
 
 /// [`pose_sin_cos`]'s lanes as a [`pulp::WithSimd`] operation (see [`Sums`]).
@@ -801,33 +808,37 @@ mod tests {
     }
 
     /// The pose's polynomial sines and cosines equal libm's within the polynomials' bound
-    /// plus the ulp of the pitch's shift by pi/2 (6.7e-16 in all), in range and, through
-    /// the fallback, out of it (a pitch below -0.18 rad, a stroke beyond 1.75 rad).
+    /// (4.5e-16) for angles taken as they are, and within 1.2e-15 for angles reduced by
+    /// quarter turns (plus half an ulp of an angle up to pi + 1.75, 5.3e-16, and twice
+    /// pi/2's representation error, 1.2e-16); libm's own past that.
     #[test]
     fn pose_sines_and_cosines_are_libms() {
         let mut d = Draw(777);
-        let mut polynomial = 0;
-        for case in 0..20_000 {
-            let wide = case % 10 == 0;
+        let mut reduced = 0;
+        for case in 0..40_000 {
+            let wide = [1.7, 3.3, 5.0][case % 3];
             let angles = [
-                if wide { 2.5 } else { 1.7 } * d.next(),
+                wide * d.next(),
                 0.5 * d.next(),
                 1.7 * d.next(),
-                1.6 + 1.7 * d.next(),
+                wide * d.next(),
             ];
-            let reduced_ok = angles[..3].iter().all(|a| a.abs() <= 1.75)
-                && (angles[3] - std::f64::consts::FRAC_PI_2).abs() <= 1.75;
-            polynomial += usize::from(reduced_ok);
             for (k, (s, c)) in pose_sin_cos(angles).into_iter().enumerate() {
                 let (ls, lc) = angles[k].sin_cos();
+                let bound = if angles[k].abs() <= 1.75 {
+                    4.5e-16
+                } else {
+                    1.2e-15
+                };
+                reduced += usize::from(angles[k].abs() > 1.75);
                 assert!(
-                    (s - ls).abs() <= 6.7e-16 && (c - lc).abs() <= 6.7e-16,
+                    (s - ls).abs() <= bound && (c - lc).abs() <= bound,
                     "angle {}: ({s}, {c}) against ({ls}, {lc})",
                     angles[k]
                 );
             }
         }
-        assert!(polynomial > 15_000 && polynomial < 20_000, "{polynomial}");
+        assert!(reduced > 10_000, "{reduced} reduced angles");
     }
 
     #[test]
