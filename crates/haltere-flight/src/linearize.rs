@@ -238,6 +238,21 @@ fn chain_column(avg: &Averager, x0: &[f64; 8], l0: &Load, dl: &Load, h: f64) -> 
     std::array::from_fn(|k| (p[k] - m[k]) / (2.0 * h))
 }
 
+/// The trim state vector, each state's natural scale ([`state_scales`]) and each row's:
+/// entries smaller than 1e-9 of the row's natural magnitude (g for accelerations, g / R for
+/// angular accelerations, omega for angle rates) are treated as zero in the step check.
+fn trim_point(avg: &Averager, trim: &Trim) -> ([f64; 8], [f64; 8], [f64; 8]) {
+    let scales = state_scales(avg, trim);
+    let g = avg.vehicle().gravity();
+    let len = avg.vehicle().spec.wing.length_m;
+    let om = scales[3];
+    (
+        state_vector(trim),
+        scales,
+        [g, g, g, g / len, g / len, g / len, om, om],
+    )
+}
+
 /// Computes the full Jacobians at trim.
 ///
 /// The averaged aerodynamic load depends on the state only through the body's velocity and
@@ -266,14 +281,8 @@ fn chain_column(avg: &Averager, x0: &[f64; 8], l0: &Load, dl: &Load, h: f64) -> 
 /// Propagates evaluation errors of the averaged model; [`FlightError::NotFinite`] if a
 /// derivative is not finite.
 pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
-    let x0 = state_vector(trim);
-    let scales = state_scales(avg, trim);
-    // Entries smaller than 1e-9 of the row's natural magnitude (g for accelerations, g / R
-    // for angular accelerations, omega for angle rates) are treated as zero in the step check.
-    let g = avg.vehicle().gravity();
+    let (x0, scales, row_scale) = trim_point(avg, trim);
     let len = avg.vehicle().spec.wing.length_m;
-    let om = scales[3];
-    let row_scale = [g, g, g, g / len, g / len, g / len, om, om];
     let mut a = [[0.0; 8]; 8];
     let mut b = [[0.0; 10]; 8];
     let mut step_check: f64 = 0.0;
@@ -384,12 +393,7 @@ where
 /// # Errors
 /// As [`jacobians`].
 pub fn jacobians_by_differences(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
-    let x0 = state_vector(trim);
-    let scales = state_scales(avg, trim);
-    let g = avg.vehicle().gravity();
-    let len = avg.vehicle().spec.wing.length_m;
-    let om = scales[3];
-    let row_scale = [g, g, g, g / len, g / len, g / len, om, om];
+    let (x0, scales, row_scale) = trim_point(avg, trim);
     let mut a = [[0.0; 8]; 8];
     let mut b = [[0.0; 10]; 8];
     let mut step_check: f64 = 0.0;
