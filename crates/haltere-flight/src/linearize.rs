@@ -253,6 +253,37 @@ fn trim_point(avg: &Averager, trim: &Trim) -> ([f64; 8], [f64; 8], [f64; 8]) {
     )
 }
 
+/// The eight state columns of `A` by Richardson-combined differences of the averaged model,
+/// and the step check over them. With `attitude_load`, the attitude columns (`phi`,
+/// `theta`) difference the right-hand side at that load instead of re-averaging: the load
+/// depends on velocity and rates only.
+fn state_columns(
+    avg: &Averager,
+    trim: &Trim,
+    attitude_load: Option<&Load>,
+) -> Result<([[f64; 8]; 8], f64), FlightError> {
+    let (x0, scales, row_scale) = trim_point(avg, trim);
+    let mut a = [[0.0; 8]; 8];
+    let mut step_check: f64 = 0.0;
+    for (j, s) in State::FULL.iter().enumerate() {
+        let h = RELATIVE_STEP * scales[s.index()];
+        let floor = row_scale.map(|r| 1e-9 * r / scales[j]);
+        let (col, check) = derivative(h, &floor, |dh| {
+            let mut x = x0;
+            x[j] += dh;
+            match attitude_load {
+                Some(l0) if j >= 6 => Ok(rhs_with(avg, &x, l0)),
+                _ => rhs(avg, &x, &trim.inputs),
+            }
+        })?;
+        step_check = step_check.max(check);
+        for i in 0..8 {
+            a[i][j] = col[i];
+        }
+    }
+    Ok((a, step_check))
+}
+
 /// Computes the full Jacobians at trim.
 ///
 /// The averaged aerodynamic load depends on the state only through the body's velocity and
@@ -281,33 +312,15 @@ fn trim_point(avg: &Averager, trim: &Trim) -> ([f64; 8], [f64; 8], [f64; 8]) {
 /// Propagates evaluation errors of the averaged model; [`FlightError::NotFinite`] if a
 /// derivative is not finite.
 pub fn jacobians(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
-    let (x0, scales, row_scale) = trim_point(avg, trim);
+    let (x0, _, _) = trim_point(avg, trim);
     let len = avg.vehicle().spec.wing.length_m;
-    let mut a = [[0.0; 8]; 8];
     let mut b = [[0.0; 10]; 8];
-    let mut step_check: f64 = 0.0;
     let motion = BodyMotion {
         velocity_m_s: Vector3::new(x0[0], x0[1], x0[2]),
         rates_rad_s: Vector3::new(x0[3], x0[4], x0[5]),
     };
     let l0 = avg.load(&motion, &trim.inputs)?;
-    for (j, s) in State::FULL.iter().enumerate() {
-        let h = RELATIVE_STEP * scales[s.index()];
-        let floor = row_scale.map(|r| 1e-9 * r / scales[j]);
-        let (col, check) = derivative(h, &floor, |dh| {
-            let mut x = x0;
-            x[j] += dh;
-            if j < 6 {
-                rhs(avg, &x, &trim.inputs)
-            } else {
-                Ok(rhs_with(avg, &x, &l0))
-            }
-        })?;
-        step_check = step_check.max(check);
-        for i in 0..8 {
-            a[i][j] = col[i];
-        }
-    }
+    let (a, mut step_check) = state_columns(avg, trim, Some(&l0))?;
     let all_inputs = StateSet::Full.inputs();
     // The two lists are in the same per-wing order (eq 3.2's x_c and x_d of one quantity).
     let pairs = Input::ALL_COLLECTIVE
@@ -393,23 +406,9 @@ where
 /// # Errors
 /// As [`jacobians`].
 pub fn jacobians_by_differences(avg: &Averager, trim: &Trim) -> Result<Jacobians, FlightError> {
-    let (x0, scales, row_scale) = trim_point(avg, trim);
-    let mut a = [[0.0; 8]; 8];
+    let (x0, _, row_scale) = trim_point(avg, trim);
+    let (a, mut step_check) = state_columns(avg, trim, None)?;
     let mut b = [[0.0; 10]; 8];
-    let mut step_check: f64 = 0.0;
-    for (j, s) in State::FULL.iter().enumerate() {
-        let h = RELATIVE_STEP * scales[s.index()];
-        let floor = row_scale.map(|r| 1e-9 * r / scales[j]);
-        let (col, check) = derivative(h, &floor, |dh| {
-            let mut x = x0;
-            x[j] += dh;
-            rhs(avg, &x, &trim.inputs)
-        })?;
-        step_check = step_check.max(check);
-        for i in 0..8 {
-            a[i][j] = col[i];
-        }
-    }
     for (j, inp) in StateSet::Full.inputs().iter().enumerate() {
         let scale = input_scale(trim, *inp);
         let h = RELATIVE_STEP * scale;
