@@ -56,7 +56,7 @@ use anyhow::{Context, Result, anyhow, bail, ensure};
 use haltere_flight::Vehicle;
 use haltere_flight::average::{AverageSettings, Averager};
 use haltere_flight::linearize::{StateSet, linearize};
-use haltere_flight::trim::{TrimRequest, trim};
+use haltere_flight::trim::{Trim, TrimRequest, trim};
 use haltere_lti::StateSpace;
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use serde::{Deserialize, Serialize};
@@ -108,6 +108,27 @@ pub struct Target {
     /// Where the value comes from.
     #[serde(default)]
     pub source: String,
+    /// The `[[condition]]` it is taken at (default: the file's own speed, trim and inputs).
+    pub condition: Option<String>,
+}
+
+/// A flight condition that targets may name: one calibration can then fit numbers published
+/// at several speeds, or untrimmed and trimmed ones together (Table 5.1 beside Table 3.5),
+/// where stages fit them one after the other.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Condition {
+    /// Name that targets give as `condition`.
+    pub name: String,
+    /// Flight speed of the trim, m/s.
+    #[serde(default)]
+    pub speed_m_s: f64,
+    /// At the trim (default), or at fixed inputs, untrimmed.
+    #[serde(default = "yes")]
+    pub trimmed: bool,
+    /// With `trimmed = false`: inputs by name (`f` in Hz, angles in deg) over the nominal.
+    #[serde(default)]
+    pub inputs: std::collections::BTreeMap<String, f64>,
 }
 
 /// A calibration file.
@@ -129,6 +150,9 @@ pub struct Spec {
     /// With `trimmed = false`: inputs by name (`f` in Hz, angles in deg) over the nominal.
     #[serde(default)]
     pub inputs: std::collections::BTreeMap<String, f64>,
+    /// Further flight conditions, by name (the file's own fields above are the default one).
+    #[serde(default)]
+    pub condition: Vec<Condition>,
     /// The free keys.
     pub free: Vec<Free>,
     /// The targets.
@@ -149,11 +173,6 @@ impl Spec {
         let s: Spec = toml::from_str(text).with_context(|| format!("calibration file {source}"))?;
         ensure!(!s.free.is_empty(), "{source}: no [[free]] key to fit");
         ensure!(!s.target.is_empty(), "{source}: no [[target]] to fit to");
-        ensure!(
-            s.speed_m_s.is_finite() && s.speed_m_s >= 0.0,
-            "{source}: speed_m_s = {} must be in [0, inf)",
-            s.speed_m_s
-        );
         for f in &s.free {
             if let (Some(lo), Some(hi)) = (f.lower, f.upper) {
                 ensure!(
@@ -163,29 +182,67 @@ impl Spec {
                 );
             }
         }
-        ensure!(
-            s.trimmed || !s.target.iter().any(|t| t.trim.is_some()),
-            "{source}: trim targets need trimmed = true"
-        );
-        ensure!(
-            s.trimmed || s.speed_m_s == 0.0,
-            "{source}: trimmed = false is taken in hover; speed_m_s = {} must be 0",
-            s.speed_m_s
-        );
-        ensure!(
-            s.inputs.is_empty() || !s.trimmed,
-            "{source}: [inputs] apply only with trimmed = false"
-        );
-        for (name, value) in &s.inputs {
-            let known = haltere_flight::kinematics::Input::from_name(name).is_some();
+        for (i, c) in s.condition.iter().enumerate() {
             ensure!(
-                known,
-                "{source}: [inputs] {name}: not an input name (f, Phi, beta, phi_off, u_d, ...)"
+                !c.name.is_empty() && !s.condition[..i].iter().any(|d| d.name == c.name),
+                "{source}: [[condition]] name = {:?} must be non-empty and unique",
+                c.name
+            );
+        }
+        for t in &s.target {
+            if let Some(c) = &t.condition {
+                ensure!(
+                    s.condition.iter().any(|d| d.name == *c),
+                    "{source}: target {}: condition = {c:?} names no [[condition]] (have: {})",
+                    t.name,
+                    s.condition
+                        .iter()
+                        .map(|d| d.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+        }
+        for k in 0..=s.condition.len() {
+            let p = s.point(k);
+            let label = if k == 0 {
+                source.to_string()
+            } else {
+                format!("{source}: [[condition]] {}", p.name)
+            };
+            let trims = s
+                .target
+                .iter()
+                .any(|t| t.trim.is_some() && s.point_index(t) == k);
+            ensure!(
+                p.trimmed || !trims,
+                "{label}: trim targets need trimmed = true"
             );
             ensure!(
-                value.is_finite(),
-                "{source}: [inputs] {name} = {value} must be finite"
+                p.speed_m_s.is_finite() && p.speed_m_s >= 0.0,
+                "{label}: speed_m_s = {} must be in [0, inf)",
+                p.speed_m_s
             );
+            ensure!(
+                p.trimmed || p.speed_m_s == 0.0,
+                "{label}: trimmed = false is taken in hover; speed_m_s = {} must be 0",
+                p.speed_m_s
+            );
+            ensure!(
+                p.inputs.is_empty() || !p.trimmed,
+                "{label}: [inputs] apply only with trimmed = false"
+            );
+            for (name, value) in p.inputs {
+                let known = haltere_flight::kinematics::Input::from_name(name).is_some();
+                ensure!(
+                    known,
+                    "{label}: [inputs] {name}: not an input name (f, Phi, beta, phi_off, u_d, ...)"
+                );
+                ensure!(
+                    value.is_finite(),
+                    "{label}: [inputs] {name} = {value} must be finite"
+                );
+            }
         }
         for t in &s.target {
             let n = &t.name;
@@ -211,6 +268,36 @@ impl Spec {
         Ok(s)
     }
 
+    /// Flight condition `k`: 0 is the file's own fields, `k > 0` its `k`-th `[[condition]]`.
+    fn point(&self, k: usize) -> Point<'_> {
+        match k {
+            0 => Point {
+                name: "",
+                speed_m_s: self.speed_m_s,
+                trimmed: self.trimmed,
+                inputs: &self.inputs,
+            },
+            k => {
+                let c = &self.condition[k - 1];
+                Point {
+                    name: &c.name,
+                    speed_m_s: c.speed_m_s,
+                    trimmed: c.trimmed,
+                    inputs: &c.inputs,
+                }
+            }
+        }
+    }
+
+    /// The index of the condition a target is taken at (0 when it names none, or an unknown
+    /// one, which [`Spec::parse`] refuses).
+    fn point_index(&self, t: &Target) -> usize {
+        t.condition
+            .as_ref()
+            .and_then(|c| self.condition.iter().position(|d| d.name == *c))
+            .map_or(0, |i| i + 1)
+    }
+
     /// Reads a calibration file.
     ///
     /// # Errors
@@ -220,6 +307,14 @@ impl Spec {
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         Self::parse(&text, &path.display().to_string())
     }
+}
+
+/// One flight condition of a calibration file, the file's own or a named `[[condition]]`.
+struct Point<'a> {
+    name: &'a str,
+    speed_m_s: f64,
+    trimmed: bool,
+    inputs: &'a std::collections::BTreeMap<String, f64>,
 }
 
 impl Target {
@@ -391,78 +486,28 @@ impl Model<'_> {
     fn eval(&self, x: &[f64]) -> Result<Vec<f64>> {
         let v = self.vehicle(x)?;
         let avg = Averager::new(&v, self.settings)?;
-        let mut t = trim(&avg, &TrimRequest::for_vehicle(&v, self.spec.speed_m_s))?;
-        if !self.spec.trimmed {
-            // The linearization point: the given inputs at zero attitude and velocity. The
-            // trim above only supplies the rest of the record (its residuals are not used).
-            let mut inputs = v.nominal_inputs();
-            for (name, value) in &self.spec.inputs {
-                let input = haltere_flight::kinematics::Input::from_name(name)
-                    .ok_or_else(|| anyhow!("[inputs] {name}: not an input"))?;
-                let si = if input.unit() == "rad" {
-                    value.to_radians()
-                } else {
-                    *value
-                };
-                inputs.set(input, si);
-            }
-            t.inputs = inputs;
-            t.theta_rad = 0.0;
-            t.velocity_m_s = [0.0; 3];
-        }
-        let mut models: Vec<(StateSet, bool, StateSpace)> = Vec::new();
-        let mut out = Vec::with_capacity(self.spec.target.len());
-        for target in &self.spec.target {
-            if let Some(name) = &target.trim {
-                let (_, value, unit) =
-                    t.rows()
-                        .into_iter()
-                        .find(|(n, ..)| n == name)
-                        .ok_or_else(|| {
-                            anyhow!(
-                                "target {}: no trim row {name:?}; rows: {}",
-                                target.name,
-                                t.rows().iter().map(|r| r.0).collect::<Vec<_>>().join(", ")
-                            )
-                        })?;
-                out.push(if unit == "rad" {
-                    value.to_degrees()
-                } else {
-                    value
-                });
+        let mut out = vec![f64::NAN; self.spec.target.len()];
+        for k in 0..=self.spec.condition.len() {
+            let targets: Vec<usize> = (0..self.spec.target.len())
+                .filter(|&i| self.spec.point_index(&self.spec.target[i]) == k)
+                .collect();
+            if targets.is_empty() {
                 continue;
             }
-            let set = set_of(target)?;
-            let ss = match models
-                .iter()
-                .find(|(s, h, _)| *s == set && *h == target.haltere)
-            {
-                Some((.., ss)) => ss.clone(),
-                None => {
-                    let (lin, _) = linearize(&avg, &t, set)?;
-                    let lin = match set {
-                        StateSet::Lateral => {
-                            lin.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?
-                        }
-                        _ => {
-                            lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?
-                        }
-                    };
-                    let lin = if target.haltere {
-                        crate::derivatives::haltere_on(&v, &lin)?
-                    } else {
-                        lin
-                    };
-                    let ss = dissertation_convention(lin)?;
-                    models.push((set, target.haltere, ss.clone()));
-                    ss
-                }
+            let point = self.spec.point(k);
+            let at = if point.name.is_empty() {
+                String::new()
+            } else {
+                format!("condition {}: ", point.name)
             };
-            let [row, col] = target.entry.as_ref().ok_or_else(|| anyhow!("no entry"))?;
-            out.push(
-                ss.entry(row, col)
-                    .with_context(|| format!("target {}", target.name))?,
-            );
+            let t = operating_point(&v, &avg, &point)
+                .with_context(|| format!("{at}the operating point"))?;
+            let mut models = Models::default();
+            for i in targets {
+                let target = &self.spec.target[i];
+                out[i] = target_value(&v, &avg, &t, target, &mut models)
+                    .with_context(|| format!("{at}target {}", target.name))?;
+            }
         }
         Ok(out)
     }
@@ -475,6 +520,102 @@ impl Model<'_> {
             .map(|(m, t)| (m - t.value) / t.sigma_abs())
             .collect())
     }
+}
+
+/// The trim at a condition's speed or, untrimmed, the given inputs at zero attitude and body
+/// velocity (the trim then only supplies the rest of the record; its residuals are not used).
+fn operating_point(v: &Vehicle, avg: &Averager, point: &Point<'_>) -> Result<Trim> {
+    let mut t = trim(avg, &TrimRequest::for_vehicle(v, point.speed_m_s))?;
+    if !point.trimmed {
+        let mut inputs = v.nominal_inputs();
+        for (name, value) in point.inputs {
+            let input = haltere_flight::kinematics::Input::from_name(name)
+                .ok_or_else(|| anyhow!("[inputs] {name}: not an input"))?;
+            let si = if input.unit() == "rad" {
+                value.to_radians()
+            } else {
+                *value
+            };
+            inputs.set(input, si);
+        }
+        t.inputs = inputs;
+        t.theta_rad = 0.0;
+        t.velocity_m_s = [0.0; 3];
+    }
+    Ok(t)
+}
+
+/// What the model gives for one target at an operating point; `models` keeps the linear
+/// models already made there, by set and loop.
+fn target_value(
+    v: &Vehicle,
+    avg: &Averager,
+    t: &Trim,
+    target: &Target,
+    models: &mut Models,
+) -> Result<f64> {
+    if let Some(name) = &target.trim {
+        let (_, value, unit) = t
+            .rows()
+            .into_iter()
+            .find(|(n, ..)| n == name)
+            .ok_or_else(|| {
+                anyhow!(
+                    "no trim row {name:?}; rows: {}",
+                    t.rows().iter().map(|r| r.0).collect::<Vec<_>>().join(", ")
+                )
+            })?;
+        return Ok(if unit == "rad" {
+            value.to_degrees()
+        } else {
+            value
+        });
+    }
+    let set = set_of(target)?;
+    if let Some((.., ss)) = models
+        .converted
+        .iter()
+        .find(|(s, h, _)| *s == set && *h == target.haltere)
+    {
+        return entry_of(ss, target);
+    }
+    // The bare airframe of this set is linearized once, whichever loop asks first.
+    let lin = match models.bare.iter().find(|(s, _)| *s == set) {
+        Some((_, lin)) => lin.clone(),
+        None => {
+            let (lin, _) = linearize(avg, t, set)?;
+            let lin = match set {
+                StateSet::Lateral => {
+                    lin.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?
+                }
+                _ => lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?,
+            };
+            models.bare.push((set, lin.clone()));
+            lin
+        }
+    };
+    let lin = if target.haltere {
+        crate::derivatives::haltere_on(v, &lin)?
+    } else {
+        lin
+    };
+    let ss = dissertation_convention(lin)?;
+    let value = entry_of(&ss, target);
+    models.converted.push((set, target.haltere, ss));
+    value
+}
+
+fn entry_of(ss: &StateSpace, target: &Target) -> Result<f64> {
+    let [row, col] = target.entry.as_ref().ok_or_else(|| anyhow!("no entry"))?;
+    Ok(ss.entry(row, col)?)
+}
+
+/// The linear models made at one operating point: each set's bare airframe as linearized,
+/// and the models targets asked for, by set and loop, in the dissertation's convention.
+#[derive(Default)]
+struct Models {
+    bare: Vec<(StateSet, StateSpace)>,
+    converted: Vec<(StateSet, bool, StateSpace)>,
 }
 
 /// Steps of the central differences in the transformed parameters: the trim converges to
@@ -492,6 +633,9 @@ struct Problem<'a> {
     cache: Option<(DVector<f64>, DMatrix<f64>)>,
     error: Option<String>,
     evaluations: usize,
+    /// Told the running count of model evaluations (`offset` of them made before this fit).
+    progress: &'a dyn Fn(usize),
+    offset: usize,
 }
 
 impl Problem<'_> {
@@ -518,6 +662,7 @@ impl Problem<'_> {
             }
         }
         self.evaluations += 1 + 2 * self.free.len();
+        (self.progress)(self.offset + self.evaluations);
         Ok((DVector::from_vec(r0), j))
     }
 }
@@ -594,6 +739,58 @@ pub struct Residual {
     pub normalized: f64,
 }
 
+/// Two targets that pull the keys in opposite directions at the optimum: the change of the
+/// keys that lowers one's misfit raises the other's.
+///
+/// With `g_i` the gradient of target `i`'s normalized residual `r_i` in the identifiable keys'
+/// relative changes, `p_i = r_i g_i` is the gradient of its share `r_i^2 / 2` of the cost. At
+/// an optimum inside the bounds the `p_i` sum to zero, so whenever targets are missed some
+/// must oppose: those are the entries that no setting of these keys meets at once.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Conflict {
+    /// One target.
+    pub a: String,
+    /// The target it pulls against.
+    pub b: String,
+    /// Cosine of the angle between `p_a` and `p_b` (-1: exactly opposed).
+    pub cosine: f64,
+    /// `-p_a . p_b`: how strongly they oppose, in the cost's units per unit relative change.
+    pub strength: f64,
+}
+
+/// Opposed pairs are listed when the cosine of their pulls is below this (120 deg apart).
+pub const CONFLICT_COSINE: f64 = -0.5;
+
+/// The opposed pairs among the targets, strongest first (at most `max`).
+fn conflicts(
+    names: &[&str],
+    residuals: &[f64],
+    jacobian: &DMatrix<f64>,
+    max: usize,
+) -> Vec<Conflict> {
+    let pulls: Vec<DVector<f64>> = (0..residuals.len())
+        .map(|i| jacobian.row(i).transpose() * residuals[i])
+        .collect();
+    let mut out = Vec::new();
+    for i in 0..pulls.len() {
+        for j in i + 1..pulls.len() {
+            let dot = pulls[i].dot(&pulls[j]);
+            let norm = pulls[i].norm() * pulls[j].norm();
+            if norm > 0.0 && dot / norm < CONFLICT_COSINE {
+                out.push(Conflict {
+                    a: names[i].to_string(),
+                    b: names[j].to_string(),
+                    cosine: dot / norm,
+                    strength: -dot,
+                });
+            }
+        }
+    }
+    out.sort_by(|x, y| y.strength.total_cmp(&x.strength));
+    out.truncate(max);
+    out
+}
+
 /// The outcome of a calibration.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Calibration {
@@ -612,6 +809,8 @@ pub struct Calibration {
     pub correlation: Vec<Vec<f64>>,
     /// Pairs of keys with |correlation| above [`HIGH_CORRELATION`].
     pub high_correlations: Vec<(String, String, f64)>,
+    /// Targets that pull against each other at the optimum, strongest first (at most 12).
+    pub conflicts: Vec<Conflict>,
     /// Rank of the column-scaled sensitivity matrix of all the keys at the optimum.
     pub rank: usize,
     /// Its condition number (largest over smallest singular value).
@@ -686,6 +885,8 @@ pub fn calibrate_vehicle(
             cache: None,
             error: None,
             evaluations: 0,
+            progress,
+            offset: evaluations,
         };
         let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x0[i])));
         levenberg_marquardt::LeastSquaresProblem::set_params(&mut p, &z0);
@@ -699,7 +900,6 @@ pub fn calibrate_vehicle(
             .with_patience(100)
             .minimize(p);
         evaluations += done.evaluations;
-        progress(evaluations);
         let x = done.x_of(&done.z);
         // Sensitivities of every key (free or fixed) at the optimum, in the keys' units.
         let all = Problem {
@@ -711,6 +911,8 @@ pub fn calibrate_vehicle(
             cache: None,
             error: None,
             evaluations: 0,
+            progress,
+            offset: evaluations,
         };
         let z_all = DVector::from_iterator(keys.len(), (0..keys.len()).map(|i| maps[i].z(x[i])));
         let mut all = all;
@@ -814,6 +1016,13 @@ pub fn calibrate_vehicle(
             normalized: (m - t.value) / t.sigma_abs(),
         })
         .collect();
+    // The pulls in the identifiable keys' relative changes (columns scaled by |x|).
+    let relative = DMatrix::from_fn(j_x.nrows(), idx.len(), |r, c| {
+        j_x[(r, idx[c])] * x[idx[c]].abs().max(f64::MIN_POSITIVE)
+    });
+    let names: Vec<&str> = spec.target.iter().map(|t| t.name.as_str()).collect();
+    let normalized: Vec<f64> = residuals.iter().map(|r| r.normalized).collect();
+    let conflicts = conflicts(&names, &normalized, &relative, 12);
     let cost_of = |m: &[f64]| {
         0.5 * m
             .iter()
@@ -849,6 +1058,7 @@ pub fn calibrate_vehicle(
         cost: cost_of(&final_model),
         correlation,
         high_correlations,
+        conflicts,
         rank,
         condition,
         evaluations,
@@ -1058,6 +1268,7 @@ sigma_percent = 5.0
                 sigma: None,
                 sigma_percent: Some(2.0),
                 source: "our own linearization at the true keys".into(),
+                condition: None,
             })
             .collect();
         // The true model, through the same evaluation the calibration uses.
@@ -1133,6 +1344,133 @@ sigma_percent = 5.0
             out.contains("# Calibrated by `haltere calibrate t.toml`: was 5.9e-13"),
             "{out}"
         );
+    }
+
+    /// One untrimmed target and one trimmed target, each alone too few for two keys: named
+    /// conditions fit them together, and the keys they were computed at come back.
+    #[test]
+    fn targets_at_two_conditions_determine_what_neither_does_alone() {
+        let truth = [("body.inertia_yy_kg_m2", 7.0e-13), ("hinge.dz_m", -2.2e-4)];
+        let text = format!(
+            "{}\n[[free]]\nkey = \"hinge.dz_m\"\nlower = -1e-3\nupper = 1e-4\n\
+             [[condition]]\nname = \"ch5\"\ntrimmed = false\ninputs = {{ f = 200.0, Phi = 74.9 }}\n",
+            SPEC.replace("name = \"Mq\"\n", "name = \"Mq\"\ncondition = \"ch5\"\n")
+        );
+        let mut spec = Spec::parse(&format!("{text}\n[[target]]\nname = \"Mu\"\nentry = [\"q\", \"u\"]\nhaltere = true\nvalue = 1.0\nsigma_percent = 2.0\n"), "t")
+            .expect("valid");
+        let truth_vehicle = Vehicle::load("drosophila-male-estimates")
+            .expect("embedded")
+            .with_params(&truth.map(|(k, x)| (k, toml::Value::Float(x))))
+            .expect("valid");
+        let settings = AverageSettings {
+            time_steps: 48,
+            blade_elements: 6,
+            ..Default::default()
+        };
+        let eval = |spec: &Spec| {
+            Model {
+                spec,
+                base: &truth_vehicle,
+                keys: vec![],
+                settings,
+            }
+            .eval(&[])
+            .expect("evaluates")
+        };
+        let values = eval(&spec);
+        for (t, x) in spec.target.iter_mut().zip(&values) {
+            t.value = *x;
+            t.sigma_percent = Some(2.0);
+        }
+        // The untrimmed Mq is the one of the untrimmed linearization, not the trim's.
+        let mut trimmed_only = spec.clone();
+        trimmed_only.target[0].condition = None;
+        let at_trim = eval(&trimmed_only);
+        assert!(
+            (at_trim[0] - values[0]).abs() > 1e-3 * values[0].abs(),
+            "the two conditions differ: {} and {}",
+            at_trim[0],
+            values[0]
+        );
+        let c = calibrate(&spec, &|_| {}).expect("fits");
+        assert_eq!(c.rank, 2);
+        for (p, (_, x)) in c.parameters.iter().zip(truth) {
+            assert!(p.identifiable && p.start != x, "{}", p.key);
+            // Noise-free targets: the optimizer's error, far inside one CR sigma.
+            assert!(
+                (p.value - x).abs() < p.cr && (p.value - x).abs() < 1e-4 * x.abs(),
+                "{}: {} against {x} (CR {})",
+                p.key,
+                p.value,
+                p.cr
+            );
+        }
+        // Either condition alone leaves one key undetermined.
+        let mut one = spec.clone();
+        one.target.truncate(1);
+        let c = calibrate(&one, &|_| {}).expect("fits");
+        assert_eq!(c.parameters.iter().filter(|p| !p.identifiable).count(), 1);
+    }
+
+    /// Two targets on the same entry at different values, one key: the fit lands between
+    /// them, where their pulls are equal and opposite (a stationary point of the cost), so
+    /// the pair is reported with cosine -1.
+    #[test]
+    fn targets_no_key_can_meet_together_are_reported_as_pulling_apart() {
+        let mut spec = Spec::parse(SPEC, "t").expect("valid");
+        let mut high = spec.target[0].clone();
+        high.name = "Mq high".into();
+        high.value = -9.0;
+        spec.target[0].value = -5.0;
+        spec.target[0].sigma_percent = None;
+        spec.target[0].sigma = Some(1.0);
+        high.sigma_percent = None;
+        high.sigma = Some(1.0);
+        spec.target.push(high);
+        let c = calibrate(&spec, &|_| {}).expect("fits");
+        let mq = c.residuals[0].model;
+        // equal sigmas: the least-squares point is the mean, to the optimizer's tolerance
+        assert!((mq + 7.0).abs() < 1e-4, "Mq = {mq}");
+        assert_eq!(c.conflicts.len(), 1, "{:?}", c.conflicts);
+        let k = &c.conflicts[0];
+        assert_eq!((k.a.as_str(), k.b.as_str()), ("Mq", "Mq high"));
+        assert!((k.cosine + 1.0).abs() < 1e-9, "{k:?}");
+        assert!(k.strength > 0.0);
+    }
+
+    #[test]
+    fn conditions_are_checked_by_name() {
+        let named = format!("{SPEC}condition = \"ch5\"\n");
+        let e = Spec::parse(&named, "t").expect_err("no such condition");
+        assert!(
+            format!("{e:#}").contains("target Mq: condition = \"ch5\" names no [[condition]]"),
+            "{e:#}"
+        );
+        let twice =
+            format!("{named}[[condition]]\nname = \"ch5\"\n[[condition]]\nname = \"ch5\"\n");
+        let e = Spec::parse(&twice, "t").expect_err("duplicate");
+        assert!(
+            format!("{e:#}").contains("must be non-empty and unique"),
+            "{e:#}"
+        );
+        let trim_there = format!(
+            "{SPEC}[[target]]\nname = \"f\"\ncondition = \"ch5\"\ntrim = \"f\"\nvalue = 1.0\nsigma = 1.0\n\
+             [[condition]]\nname = \"ch5\"\ntrimmed = false\n"
+        );
+        let e = Spec::parse(&trim_there, "t").expect_err("trim row untrimmed");
+        assert!(
+            format!("{e:#}").contains("[[condition]] ch5: trim targets need trimmed = true"),
+            "{e:#}"
+        );
+        let fast =
+            format!("{named}[[condition]]\nname = \"ch5\"\ntrimmed = false\nspeed_m_s = 2.0\n");
+        let e = Spec::parse(&fast, "t").expect_err("untrimmed forward flight");
+        assert!(
+            format!("{e:#}").contains("speed_m_s = 2 must be 0"),
+            "{e:#}"
+        );
+        let ok = format!("{named}[[condition]]\nname = \"ch5\"\ntrimmed = false\n");
+        assert!(Spec::parse(&ok, "t").is_ok());
     }
 
     /// The committed calibration files (the findings the README and notes cite) are valid

@@ -35,6 +35,9 @@ pub struct Args {
     json: bool,
 }
 
+/// Model evaluations (trim and linearizations at every condition) between progress lines.
+const PROGRESS_EVERY: usize = 200;
+
 /// Runs `haltere calibrate`.
 pub fn run(args: &Args) -> Result<()> {
     let specs: Vec<Spec> = args
@@ -75,7 +78,15 @@ pub fn run(args: &Args) -> Result<()> {
             spec.vehicle,
             spec.target.len()
         );
-        let c = calibrate_vehicle(spec, &base, &|n| eprintln!("  {n} model evaluations"))?;
+        // A line every few hundred evaluations (a large calibration makes thousands).
+        let shown = std::cell::Cell::new(0);
+        let c = calibrate_vehicle(spec, &base, &|n| {
+            if n >= shown.get() + PROGRESS_EVERY {
+                shown.set(n);
+                eprintln!("  {n} model evaluations");
+            }
+        })?;
+        eprintln!("  done: {} model evaluations", c.evaluations);
         text = c.rewrite(&text, &command)?;
         if !args.json {
             if specs.len() > 1 {
@@ -202,6 +213,33 @@ fn table(o: &mut String, c: &Calibration) {
             r.model,
             r.normalized,
             r.source
+        );
+    }
+    // The report's factor-of-2 band, for the targets before and after.
+    let within = |m: fn(&haltere::calibrate::Residual) -> f64| {
+        c.residuals
+            .iter()
+            .filter(|r| {
+                let ratio = m(r) / r.value;
+                (0.5..=2.0).contains(&ratio)
+            })
+            .count()
+    };
+    outln!(
+        o,
+        "targets within 2x (same sign): {} of {} at the start, {} calibrated",
+        within(|r| r.start_model),
+        c.residuals.len(),
+        within(|r| r.model)
+    );
+    for k in &c.conflicts {
+        outln!(
+            o,
+            "pull against each other: {} and {} (cosine {:+.2}, strength {:.3})",
+            k.a,
+            k.b,
+            k.cosine,
+            k.strength
         );
     }
 }
