@@ -37,6 +37,24 @@
 //! at zero attitude and body velocity, untrimmed: the derivatives of the averaged loads as
 //! Chapter 5 evaluates Table 5.1 (trim rows are then refused).
 //!
+//! Targets published at other conditions name a `[[condition]]` (its own `speed_m_s`,
+//! `trimmed` and `inputs`; the file's fields above are the default condition), so that one
+//! fit weighs them all at once, where stages would fit them one after the other:
+//!
+//! ```toml
+//! [[condition]]
+//! name = "table-5-1"
+//! trimmed = false
+//! inputs = { f = 200.0, Phi = 74.9 }
+//!
+//! [[target]]
+//! name = "Mq, Table 5.1"
+//! condition = "table-5-1"
+//! entry = ["q", "q"]
+//! value = -6.37
+//! sigma_percent = 10.0
+//! ```
+//!
 //! The cost is half the sum of squared normalized residuals `(model - value) / sigma`,
 //! minimized by Levenberg-Marquardt (the `levenberg-marquardt` crate, after Moré 1978) over
 //! transformed parameters that keep each key inside its bounds (a logistic map between
@@ -50,7 +68,9 @@
 //! columns scaled by the parameter values) and every pair with |correlation| > 0.95 are
 //! reported. A parameter that the targets cannot determine (the sensitivity matrix loses
 //! rank along it) is reported as unidentifiable, fixed at its starting value, and the rest
-//! fitted again: it is never silently returned as fitted.
+//! fitted again: it is never silently returned as fitted. Targets that no setting of the
+//! keys meets together are reported as [`Conflict`]s: the pairs whose shares of the cost
+//! pull the keys in opposite directions at the optimum.
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use haltere_flight::Vehicle;
@@ -68,9 +88,12 @@ use crate::studies::convention::dissertation_convention;
 pub const HIGH_CORRELATION: f64 = 0.95;
 
 /// Singular values of the column-scaled sensitivity matrix below this fraction of the
-/// largest one count as lost rank: a relative change of the parameter combination that
-/// moves the normalized cost by less than 1e-8 of the best-determined one's.
-pub const RANK_TOLERANCE: f64 = 1e-8;
+/// largest one count as lost rank. The sensitivities are central differences of a model
+/// whose trim converges to 1e-10 with a step of 1e-4 ([`DIFF_STEP`]), so each carries noise
+/// of about 1e-10 / 1e-4 = 1e-6 of its scale: a direction weaker than that cannot be told
+/// from none. (An exact invariance, such as mass, inertias and wing area scaled together,
+/// which leaves every derivative per unit mass and the trim unchanged, shows up near 1e-8.)
+pub const RANK_TOLERANCE: f64 = 1e-6;
 
 /// A free key.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
@@ -336,6 +359,10 @@ fn set_of(t: &Target) -> Result<StateSet> {
     }
 }
 
+/// Below this `dx/dz` in units of the range, the bound-keeping map is taken as flat (1e-9:
+/// a central-difference step of 1e-4 in `z` would move the key by 1e-13 of its range).
+const SATURATED: f64 = 1e-9;
+
 /// How a transformed parameter `z` maps to a key's value inside its bounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Map {
@@ -393,6 +420,18 @@ impl Map {
             Map::Logistic { lo, hi, log: false } => logit((x - lo) / (hi - lo)),
             Map::Above { lo, scale } => ((x - lo) / scale).ln(),
             Map::Below { hi, scale } => ((hi - x) / scale).ln(),
+        }
+    }
+
+    /// Whether the map is flat at `z` (a logistic beyond about 20 of its scales): the key is
+    /// on its bound, and a step in `z` no longer moves it.
+    fn saturated(&self, z: f64) -> bool {
+        match *self {
+            Map::Logistic { .. } => {
+                let s = logistic(z);
+                s * (1.0 - s) < SATURATED
+            }
+            Map::Above { .. } | Map::Below { .. } => z.exp() < SATURATED,
         }
     }
 
@@ -616,6 +655,38 @@ fn entry_of(ss: &StateSpace, target: &Target) -> Result<f64> {
 struct Models {
     bare: Vec<(StateSet, StateSpace)>,
     converted: Vec<(StateSet, bool, StateSpace)>,
+}
+
+/// Iterations allowed to an SVD of the sensitivities (nalgebra's default is unbounded); a
+/// well-posed matrix of this size converges in a few dozen.
+const SVD_ITERATIONS: usize = 10_000;
+
+/// The sensitivity of the normalized residuals to key `i` at `x`, by a one-sided difference
+/// of 1e-4 of its range (or of its value, for a half-open range) toward the inside.
+fn inward_sensitivity(
+    model: &Model<'_>,
+    x: &[f64],
+    i: usize,
+    [lo, hi]: [f64; 2],
+) -> Result<DVector<f64>> {
+    let span = if lo.is_finite() && hi.is_finite() {
+        hi - lo
+    } else {
+        x[i].abs().max(f64::MIN_POSITIVE)
+    };
+    let h = if (x[i] - lo).abs() <= (hi - x[i]).abs() {
+        DIFF_STEP * span
+    } else {
+        -DIFF_STEP * span
+    };
+    let r0 = model.residuals(x)?;
+    let mut xs = x.to_vec();
+    xs[i] += h;
+    let r1 = model.residuals(&xs)?;
+    Ok(DVector::from_iterator(
+        r0.len(),
+        r0.iter().zip(&r1).map(|(a, b)| (b - a) / h),
+    ))
 }
 
 /// Steps of the central differences in the transformed parameters: the trim converges to
@@ -874,13 +945,16 @@ pub fn calibrate_vehicle(
     let start_model = model.eval(&x0).context("the vehicle as it is")?;
     let mut free: Vec<usize> = (0..keys.len()).collect();
     let mut identifiable = vec![true; keys.len()];
+    // Keys the fit drove onto a bound, held there (their value in `x_base`).
+    let mut pinned = vec![false; keys.len()];
+    let mut x_base = x0.clone();
     let mut evaluations = 1;
     let (x, j_x) = loop {
         let mut p = Problem {
             model: &model,
             maps: maps.clone(),
             free: free.clone(),
-            x_fixed: x0.clone(),
+            x_fixed: x_base.clone(),
             z: DVector::zeros(free.len()),
             cache: None,
             error: None,
@@ -888,7 +962,7 @@ pub fn calibrate_vehicle(
             progress,
             offset: evaluations,
         };
-        let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x0[i])));
+        let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x_base[i])));
         levenberg_marquardt::LeastSquaresProblem::set_params(&mut p, &z0);
         if p.cache.is_none() {
             bail!(
@@ -919,9 +993,39 @@ pub fn calibrate_vehicle(
         let (_, j_z) = all.evaluate(&z_all)?;
         evaluations += all.evaluations;
         let mut j_x = j_z.clone();
+        let mut newly_pinned = Vec::new();
         for i in 0..keys.len() {
             let s = maps[i].slope(z_all[i]);
-            j_x.column_mut(i).scale_mut(1.0 / s);
+            if maps[i].saturated(z_all[i]) {
+                // The transform is flat here: the key sits on a bound, and dr/dz says nothing
+                // of dr/dx. One-sided difference in the key itself, into the range.
+                let col = inward_sensitivity(&model, &x, i, bounds[i])?;
+                evaluations += 1;
+                j_x.set_column(i, &col);
+                if free.contains(&i) {
+                    newly_pinned.push(i);
+                }
+            } else {
+                j_x.column_mut(i).scale_mut(1.0 / s);
+            }
+        }
+        ensure!(
+            j_x.iter().all(|v| v.is_finite()),
+            "the sensitivities at the optimum are not finite (a target's model value is NaN \
+             or infinite near {:?})",
+            x
+        );
+        if !newly_pinned.is_empty() {
+            // Held at the bound, the rest fitted again.
+            for &i in &newly_pinned {
+                pinned[i] = true;
+                x_base[i] = x[i];
+            }
+            free.retain(|i| !newly_pinned.contains(i));
+            if free.is_empty() {
+                break (x, j_x);
+            }
+            continue;
         }
         // Lost rank among the still-free keys: fix the key that dominates the weakest
         // direction and fit again.
@@ -934,7 +1038,10 @@ pub fn calibrate_vehicle(
                 0.0
             }
         });
-        let svd = sub.clone().svd(false, true);
+        let svd = sub
+            .clone()
+            .try_svd(false, true, f64::EPSILON, SVD_ITERATIONS)
+            .ok_or_else(|| anyhow!("the sensitivity matrix's SVD did not converge"))?;
         let smax = svd.singular_values.max();
         let (kmin, smin) =
             svd.singular_values
@@ -955,9 +1062,10 @@ pub fn calibrate_vehicle(
                 .max_by(|a, b| v_t[(kmin, *a)].abs().total_cmp(&v_t[(kmin, *b)].abs()))
                 .unwrap_or(0);
             identifiable[free[weakest]] = false;
+            x_base[free[weakest]] = x0[free[weakest]];
             free.remove(weakest);
             if free.is_empty() {
-                break (x0.clone(), j_x);
+                break (x_base.clone(), j_x);
             }
             continue;
         }
@@ -972,12 +1080,15 @@ pub fn calibrate_vehicle(
             0.0
         }
     });
-    let sv = scaled.svd(false, false).singular_values;
+    let sv = scaled
+        .try_svd(false, false, f64::EPSILON, SVD_ITERATIONS)
+        .ok_or_else(|| anyhow!("the sensitivity matrix's SVD did not converge"))?
+        .singular_values;
     let smax = sv.max();
     let rank = sv.iter().filter(|s| **s > RANK_TOLERANCE * smax).count();
     let condition = smax / sv.min();
-    // Covariance of the identifiable keys.
-    let idx: Vec<usize> = (0..n).filter(|i| identifiable[*i]).collect();
+    // Covariance of the identifiable keys inside their bounds.
+    let idx: Vec<usize> = (0..n).filter(|i| identifiable[*i] && !pinned[*i]).collect();
     let ji = DMatrix::from_fn(j_x.nrows(), idx.len(), |r, c| j_x[(r, idx[c])]);
     let fisher = ji.transpose() * &ji;
     let cov = fisher
@@ -1046,7 +1157,9 @@ pub fn calibrate_vehicle(
                 cr: cr[i],
                 cr_percent: 100.0 * cr[i] / x[i].abs(),
                 identifiable: identifiable[i],
-                at_bound: (x[i] - lo).abs() < 1e-6 * span || (hi - x[i]).abs() < 1e-6 * span,
+                at_bound: pinned[i]
+                    || (x[i] - lo).abs() < 1e-6 * span
+                    || (hi - x[i]).abs() < 1e-6 * span,
             }
         })
         .collect();
@@ -1436,6 +1549,56 @@ sigma_percent = 5.0
         assert_eq!((k.a.as_str(), k.b.as_str()), ("Mq", "Mq high"));
         assert!((k.cosine + 1.0).abs() < 1e-9, "{k:?}");
         assert!(k.strength > 0.0);
+    }
+
+    /// A target met only on a bound (the wing hinges on the body axis, lateral_m = 0): the
+    /// bound-keeping map flattens there, so the key must be reported held at its bound with
+    /// no Cramer-Rao bound, and the sensitivities stay finite (one-sided, into the range).
+    #[test]
+    fn a_key_driven_onto_its_bound_is_held_there_and_said_so() {
+        let text = r#"
+vehicle = "drosophila-male-estimates"
+time_steps = 48
+blade_elements = 6
+[[free]]
+key = "hinge.lateral_m"
+lower = 0.0
+upper = 1e-3
+[[target]]
+name = "L_Phi_d"
+set = "lateral"
+entry = ["p", "Phi_d"]
+value = 1.0
+sigma_percent = 1.0
+"#;
+        let mut spec = Spec::parse(text, "t").expect("valid");
+        let on_axis = Vehicle::load("drosophila-male-estimates")
+            .expect("embedded")
+            .with_params(&[("hinge.lateral_m", toml::Value::Float(0.0))])
+            .expect("valid");
+        let model = Model {
+            spec: &spec,
+            base: &on_axis,
+            keys: vec![],
+            settings: AverageSettings {
+                time_steps: 48,
+                blade_elements: 6,
+                ..Default::default()
+            },
+        };
+        // Below the published roll control power: the fit wants the hinges closer to the axis
+        // than the bound allows.
+        let at_zero = model.eval(&[]).expect("evaluates")[0];
+        spec.target[0].value = 0.5 * at_zero;
+        let c = calibrate(&spec, &|_| {}).expect("fits");
+        let p = &c.parameters[0];
+        assert!(p.at_bound, "{p:?}");
+        assert!(p.value < 1e-6 * 1e-3, "{p:?}");
+        assert!(
+            p.identifiable && p.cr.is_nan(),
+            "held at the bound, not unidentifiable: {p:?}"
+        );
+        assert!(c.condition.is_finite() || c.rank == 0, "{c:?}");
     }
 
     #[test]
