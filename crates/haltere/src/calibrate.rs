@@ -657,6 +657,17 @@ struct Models {
     converted: Vec<(StateSet, bool, StateSpace)>,
 }
 
+/// The scale of a key's sensitivity column: its value, so that columns are per relative
+/// change; for a key at or near zero (a hinge on the axis), its range, when finite.
+fn column_scale(x: f64, [lo, hi]: [f64; 2]) -> f64 {
+    let span = hi - lo;
+    if span.is_finite() && x.abs() < 1e-6 * span {
+        span
+    } else {
+        x.abs().max(f64::MIN_POSITIVE)
+    }
+}
+
 /// Iterations allowed to an SVD of the sensitivities (nalgebra's default is unbounded); a
 /// well-posed matrix of this size converges in a few dozen.
 const SVD_ITERATIONS: usize = 10_000;
@@ -1033,7 +1044,7 @@ pub fn calibrate_vehicle(
         // the missing directions appear as zero singular values.
         let sub = DMatrix::from_fn(j_x.nrows().max(free.len()), free.len(), |r, c| {
             if r < j_x.nrows() {
-                j_x[(r, free[c])] * x[free[c]].abs().max(f64::MIN_POSITIVE)
+                j_x[(r, free[c])] * column_scale(x[free[c]], bounds[free[c]])
             } else {
                 0.0
             }
@@ -1075,7 +1086,7 @@ pub fn calibrate_vehicle(
     // Rank and condition of all keys' column-scaled sensitivities.
     let scaled = DMatrix::from_fn(j_x.nrows().max(n), n, |r, c| {
         if r < j_x.nrows() {
-            j_x[(r, c)] * x[c].abs().max(f64::MIN_POSITIVE)
+            j_x[(r, c)] * column_scale(x[c], bounds[c])
         } else {
             0.0
         }
@@ -1129,7 +1140,7 @@ pub fn calibrate_vehicle(
         .collect();
     // The pulls in the identifiable keys' relative changes (columns scaled by |x|).
     let relative = DMatrix::from_fn(j_x.nrows(), idx.len(), |r, c| {
-        j_x[(r, idx[c])] * x[idx[c]].abs().max(f64::MIN_POSITIVE)
+        j_x[(r, idx[c])] * column_scale(x[idx[c]], bounds[idx[c]])
     });
     let names: Vec<&str> = spec.target.iter().map(|t| t.name.as_str()).collect();
     let normalized: Vec<f64> = residuals.iter().map(|r| r.normalized).collect();
