@@ -18,8 +18,12 @@
 //! the body's z and prints, per offset, the silhouette fit's mean edge distance beside the
 //! body axis's error (whether the silhouettes can tell the shape that the axis needs).
 //! `blur=S` and `noise=S` render every frame with a defocus blur (Gaussian sigma, px) and
-//! fresh pixel noise (sigma, grey levels); `threshold=F` sets the silhouette threshold
-//! (`SilhouetteParams::threshold_fraction`, default 0.5). `planform-diagnostics` prints where the rendered membrane's area lies about its span
+//! fresh pixel noise (sigma, grey levels); `threshold=F` sets the silhouette's strong
+//! threshold (`SilhouetteParams::threshold_fraction`, default 0.5); `hysteresis` and
+//! `no-hysteresis` turn on and off the weak threshold at the frames' own noise
+//! (`WeakThreshold::noise()` against `WeakThreshold::Off`; without either, the default of
+//! `SilhouetteParams`). The thresholds and the silhouettes' mean area per camera are
+//! printed. `planform-diagnostics` prints where the rendered membrane's area lies about its span
 //! axis, and `pitch-diagnostics` each frame's pitch error beside how edge-on the true wing
 //! is in each view (diagnostics of the error, from the truth; nothing the digitizer uses).
 //!
@@ -45,7 +49,9 @@ use haltere_digitize::pipeline::{
     score, search_centre,
 };
 use haltere_digitize::segment::body_estimate;
-use haltere_digitize::silhouette::{Grey, Integral, Mask, SilhouetteParams, extract, read_grey};
+use haltere_digitize::silhouette::{
+    Grey, Integral, Mask, SilhouetteParams, WeakThreshold, extract, read_grey, thresholds,
+};
 use haltere_digitize::synth::{
     FLYTRACKER_ORIGIN_FROM_TAIL, HingeMeasure, MeshImaging, MeshInsect, ModelInsect,
     flytracker_hinges, read_pose_table, render_mesh_frame,
@@ -265,23 +271,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sp.threshold_fraction
         );
     }
+    if opt("hysteresis") {
+        sp.weak = WeakThreshold::noise();
+    }
+    if opt("no-hysteresis") {
+        sp.weak = WeakThreshold::Off;
+    }
+    println!("silhouette weak threshold: {:?}", sp.weak);
+    // per camera: sums of the strong and weak thresholds, the noise sigma (grey levels) and
+    // the silhouette's pixels, over the frames
+    let mut sil_stats = vec![[0.0f64; 4]; cams.len()];
     let t0 = Instant::now();
     let mut packed = Vec::with_capacity(n);
     let mut truth = Vec::with_capacity(n);
     for (i, row) in rows.iter().take(n).enumerate() {
         let imgs = render_mesh_frame(&fly, &row.pose, &cams, &bg8, &imaging, i)?;
-        let masks: Vec<Packed> = imgs
-            .iter()
-            .zip(&bgs)
-            .map(|(img, bg)| {
-                let g = Grey {
-                    width: bg.width,
-                    height: bg.height,
-                    data: img.iter().map(|&v| v as f32 / 255.0).collect(),
-                };
-                extract(&g, bg, &sp).map(|m| Packed::new(&m))
-            })
-            .collect::<Result<_, _>>()?;
+        let mut masks: Vec<Packed> = Vec::with_capacity(cams.len());
+        for (k, (img, bg)) in imgs.iter().zip(&bgs).enumerate() {
+            let g = Grey {
+                width: bg.width,
+                height: bg.height,
+                data: img.iter().map(|&v| v as f32 / 255.0).collect(),
+            };
+            let m = extract(&g, bg, &sp)?;
+            let diff: Vec<f32> = bg.data.iter().zip(&g.data).map(|(b, f)| b - f).collect();
+            let t = thresholds(&diff, &sp)?;
+            let st = &mut sil_stats[k];
+            st[0] += f64::from(t.strong) * 255.0;
+            st[1] += f64::from(t.weak) * 255.0;
+            st[2] += f64::from(t.sigma) * 255.0;
+            st[3] += m.count() as f64;
+            masks.push(Packed::new(&m));
+        }
         packed.push(masks);
         truth.push(AngleRecord {
             frame: i,
@@ -294,6 +315,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "rendered and thresholded {n} frames in {:.1} s",
         t0.elapsed().as_secs_f64()
     );
+    for (k, st) in sil_stats.iter().enumerate() {
+        let m = n.max(1) as f64;
+        println!(
+            "cam{} silhouettes: mean strong threshold {:.1}, weak {:.1}, noise sigma {:.2} grey levels; mean area {:.0} px",
+            k + 1,
+            st[0] / m,
+            st[1] / m,
+            st[2] / m,
+            st[3] / m
+        );
+    }
     let masks_of = |i: usize| -> Result<Vec<Mask>, haltere_digitize::DigitizeError> {
         Ok(packed[i].iter().map(Packed::mask).collect())
     };

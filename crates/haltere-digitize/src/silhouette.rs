@@ -1,6 +1,8 @@
 //! Silhouettes: binary masks from image sequences by background subtraction, threshold and
 //! morphological clean-up (Faruque 2011, sec 2.3.2), with a summed-area table for fast
-//! rectangle queries during carving.
+//! rectangle queries during carving. The threshold is a fraction of the frame's largest
+//! darkening, optionally with hysteresis (Canny 1986) down to a weak threshold set by the
+//! frame's own noise at a stated false-alarm rate ([`WeakThreshold`]).
 
 use std::path::{Path, PathBuf};
 
@@ -201,9 +203,15 @@ impl Integral {
 /// How to separate the animal from the background.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SilhouetteParams {
-    /// A pixel is foreground when it is darker than the background by more than this
-    /// fraction of the background-to-darkest range.
+    /// The strong threshold: a pixel is foreground when it is darker than the background
+    /// by more than this fraction of the background-to-darkest range (never less than 5 %
+    /// of full scale).
     pub threshold_fraction: f64,
+    /// The weak threshold of a hysteresis rule (Canny 1986): pixels above it are kept when
+    /// 8-connected to a pixel above the strong one. [`WeakThreshold::Off`] keeps the strong
+    /// threshold alone.
+    #[serde(default)]
+    pub weak: WeakThreshold,
     /// Opening passes (3x3) to remove noise. Off by default: an opening also erases
     /// features one or two pixels wide, which is what a wing seen edge-on is.
     pub open_passes: usize,
@@ -215,10 +223,179 @@ impl Default for SilhouetteParams {
     fn default() -> Self {
         Self {
             threshold_fraction: 0.5,
+            weak: WeakThreshold::default(),
             open_passes: 0,
             close_passes: 1,
         }
     }
+}
+
+/// The weak (low) threshold of the silhouette's hysteresis.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub enum WeakThreshold {
+    /// No hysteresis: the strong threshold alone decides.
+    #[default]
+    Off,
+    /// The difference image's own noise: its median plus `k` robust sigmas, `k` the
+    /// Gaussian upper-tail quantile of `false_alarm` (the probability that a pixel of pure
+    /// noise passes), and never less than [`QUANTISATION_FLOOR`] above the median (the
+    /// floor of a noise-free image). See [`extract`].
+    Noise {
+        /// Per-pixel false-alarm probability, in (0, 0.5).
+        false_alarm: f64,
+    },
+}
+
+impl WeakThreshold {
+    /// One false pixel expected in a 1024 x 1000 frame of pure Gaussian noise: a per-pixel
+    /// rate of 1e-6 (1.02 expected), the upper-tail quantile k = 4.753 sigmas
+    /// ([`gaussian_tail_quantile`]). Only a false pixel that touches the silhouette (or a
+    /// chain of them that does) joins it, and the silhouette's border is a few thousand
+    /// pixels, so about 1e-3 false pixels join a frame's silhouette.
+    pub const DEFAULT_FALSE_ALARM: f64 = 1e-6;
+
+    /// The noise rule at [`WeakThreshold::DEFAULT_FALSE_ALARM`].
+    pub const fn noise() -> Self {
+        Self::Noise {
+            false_alarm: Self::DEFAULT_FALSE_ALARM,
+        }
+    }
+}
+
+/// The weak threshold's floor above the difference's median, full scale 1: 2.5 grey levels
+/// of 8 bits. Frame and background each rounded to 8 bits differ by at most one level where
+/// the scene is the same (half a level each), so in a noise-free image (robust sigma 0) a
+/// darkening of 3 levels or more is the animal, and the floor sits midway between those
+/// two (1.5 levels clear of what rounding alone can give, half a level below 3).
+pub const QUANTISATION_FLOOR: f32 = 2.5 / 255.0;
+
+/// At most this many pixels, evenly strided over the frame, go into the noise estimate:
+/// the robust sigma's relative sampling error is then 1.166 / sqrt(65536) = 0.46 % (see
+/// [`robust_noise`]), and two selections over 64 k values cost well under a millisecond
+/// where the whole of a 1024 x 1000 frame would cost several.
+pub const NOISE_SAMPLES: usize = 1 << 16;
+
+/// The upper-tail quantile of the standard normal: the `k` with P(Z > k) = `p`, for `p`
+/// in (0, 0.5), by bisection on `erfc` (to about 1e-12).
+pub fn gaussian_tail_quantile(p: f64) -> f64 {
+    // P(Z > k) = erfc(k / sqrt 2) / 2, decreasing in k; k = 40 has a tail of 1e-350
+    let (mut lo, mut hi) = (0.0f64, 40.0f64);
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if 0.5 * libm::erfc(mid / std::f64::consts::SQRT_2) > p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Robust location and scale of a difference image: (median, 1.4826 x the median absolute
+/// deviation from it), over at most [`NOISE_SAMPLES`] pixels evenly strided over the image.
+/// The animal covers a small fraction of a frame, so the median and MAD are those of the
+/// background's noise: a fraction e of far outliers raises the scale by about
+/// e / (2 x 0.6745 x 2 phi(0.6745)) = 1.18 e (1.2 % at e = 1 %). For Gaussian noise the
+/// scale's relative standard error is 1.166 / sqrt(n) over n samples (the MAD's asymptotic
+/// efficiency is 0.368 of the standard deviation's, whose relative error is 1 / sqrt(2 n)).
+/// Values quantised to 8 bits give a MAD quantised to half a level. Empty input gives
+/// (0, 0).
+pub fn robust_noise(values: &[f32]) -> (f32, f32) {
+    if values.is_empty() {
+        return (0.0, 0.0);
+    }
+    let stride = values.len().div_ceil(NOISE_SAMPLES).max(1);
+    let mut s: Vec<f32> = values.iter().step_by(stride).copied().collect();
+    let mid = s.len() / 2;
+    let med = *s.select_nth_unstable_by(mid, f32::total_cmp).1;
+    for v in &mut s {
+        *v = (*v - med).abs();
+    }
+    let mad = *s.select_nth_unstable_by(mid, f32::total_cmp).1;
+    (med, 1.4826 * mad)
+}
+
+/// The thresholds [`extract`] applies to one frame's difference (background minus frame,
+/// full scale 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thresholds {
+    /// Seeds: pixels darker than the background by more than this.
+    pub strong: f32,
+    /// Pixels darker by more than this join a seed they are 8-connected to (equal to
+    /// `strong` without hysteresis).
+    pub weak: f32,
+    /// The difference's robust sigma ([`robust_noise`]; 0 without hysteresis, where it is
+    /// not estimated).
+    pub sigma: f32,
+}
+
+/// The strong and weak thresholds of a difference image (background minus frame) under
+/// `p`, validated: see [`extract`].
+///
+/// # Errors
+/// [`DigitizeError::BadParameter`] naming `threshold_fraction` outside (0, 1) or
+/// `weak.false_alarm` outside (0, 0.5).
+pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, DigitizeError> {
+    if !(p.threshold_fraction > 0.0 && p.threshold_fraction < 1.0) {
+        return Err(DigitizeError::BadParameter {
+            name: "threshold_fraction",
+            value: p.threshold_fraction,
+            allowed: "(0, 1)",
+        });
+    }
+    let max = diff.iter().copied().fold(0f32, f32::max);
+    let strong = (max * p.threshold_fraction as f32).max(0.05);
+    match p.weak {
+        WeakThreshold::Off => Ok(Thresholds {
+            strong,
+            weak: strong,
+            sigma: 0.0,
+        }),
+        WeakThreshold::Noise { false_alarm } => {
+            if !(false_alarm > 0.0 && false_alarm < 0.5) {
+                return Err(DigitizeError::BadParameter {
+                    name: "weak.false_alarm",
+                    value: false_alarm,
+                    allowed: "(0, 0.5)",
+                });
+            }
+            let k = gaussian_tail_quantile(false_alarm) as f32;
+            let (med, sigma) = robust_noise(diff);
+            let weak = med + (k * sigma).max(QUANTISATION_FLOOR);
+            // a seed must be no weaker than the pixels it admits: in noise that reaches the
+            // strong rule's level, the strong threshold rises to the weak
+            Ok(Thresholds {
+                strong: strong.max(weak),
+                weak,
+                sigma,
+            })
+        }
+    }
+}
+
+/// Hysteresis (Canny 1986): the pixels above `strong`, and those above `weak` joined to one
+/// of them through 8-connected pixels above `weak`. A depth-first flood from every seed,
+/// each pixel visited once: costs one pass over the image plus the kept pixels' neighbours.
+/// Written here rather than taken from `imageproc` (not a dependency; it would bring a
+/// dozen crates for twenty lines).
+fn hysteresis(diff: &[f32], width: usize, weak: f32, strong: f32) -> Vec<bool> {
+    let n = diff.len();
+    let height = n / width.max(1);
+    let mut keep: Vec<bool> = diff.iter().map(|&d| d > strong).collect();
+    let mut stack: Vec<usize> = (0..n).filter(|&i| keep[i]).collect();
+    while let Some(i) = stack.pop() {
+        let (c, r) = (i % width, i / width);
+        for rr in r.saturating_sub(1)..(r + 2).min(height) {
+            for cc in c.saturating_sub(1)..(c + 2).min(width) {
+                let j = rr * width + cc;
+                if !keep[j] && diff[j] > weak {
+                    keep[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    keep
 }
 
 /// A grey image as f32 (8- and 16-bit sources scaled to 0-1).
@@ -320,8 +497,20 @@ pub fn median_background(frames: &[Grey]) -> Result<Grey, DigitizeError> {
 }
 
 /// Dark-animal-on-bright-background silhouette: background subtraction, threshold, clean-up.
-/// The threshold sits at `threshold_fraction` of the way from no change to the largest
-/// darkening in the frame, but never below 5 % of full scale (so an empty frame stays empty).
+///
+/// The strong threshold sits at `threshold_fraction` of the way from no change to the
+/// largest darkening in the frame, but never below 5 % of full scale (so an empty frame
+/// stays empty). With [`WeakThreshold::Noise`] it only seeds: a pixel darker than the
+/// difference's median by more than `k` robust sigmas of the frame's own noise
+/// ([`robust_noise`]; `k` from the false-alarm rate, [`gaussian_tail_quantile`]; at least
+/// [`QUANTISATION_FLOOR`]) is kept when 8-connected to a seed (hysteresis, Canny 1986). So
+/// faint parts joined to the animal stay, a blurred translucent wing among them, while noise
+/// pixels away from it, above the weak threshold by chance, do not. Then the opening and
+/// closing of `p`.
+///
+/// # Errors
+/// [`DigitizeError::Views`] when the sizes differ, [`DigitizeError::BadParameter`] for a
+/// parameter out of range ([`thresholds`]).
 pub fn extract(
     frame: &Grey,
     background: &Grey,
@@ -333,22 +522,23 @@ pub fn extract(
             frame.width, frame.height, background.width, background.height
         )));
     }
-    if !(p.threshold_fraction > 0.0 && p.threshold_fraction < 1.0) {
-        return Err(DigitizeError::BadParameter {
-            name: "threshold_fraction",
-            value: p.threshold_fraction,
-            allowed: "(0, 1)",
-        });
-    }
     let diff: Vec<f32> = background
         .data
         .iter()
         .zip(&frame.data)
         .map(|(b, f)| b - f)
         .collect();
-    let max = diff.iter().copied().fold(0f32, f32::max);
-    let thr = (max * p.threshold_fraction as f32).max(0.05);
-    let m = Mask::from_fn(frame.width, frame.height, |i| diff[i] > thr);
+    let t = thresholds(&diff, p)?;
+    let data = if t.weak < t.strong {
+        hysteresis(&diff, frame.width as usize, t.weak, t.strong)
+    } else {
+        diff.iter().map(|&d| d > t.strong).collect()
+    };
+    let m = Mask {
+        width: frame.width,
+        height: frame.height,
+        data,
+    };
     Ok(m.open(p.open_passes).close(p.close_passes))
 }
 
@@ -461,5 +651,237 @@ mod tests {
         }
         let roi = apply_roi(&m, [0, 0, 25, 40]);
         assert_eq!(roi.count(), 5 * 15);
+    }
+
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, Normal};
+
+    /// A frame of `w` x `h` over a flat 0.8 background: `dark(c, r)` darkening plus fresh
+    /// Gaussian noise of `sigma` (continuous, not quantised).
+    fn noisy(w: u32, h: u32, sigma: f32, seed: u64, dark: impl Fn(usize, usize) -> f32) -> Grey {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let nd = Normal::new(0.0f32, sigma.max(1e-30)).expect("valid sigma");
+        let data = (0..(w * h) as usize)
+            .map(|i| {
+                let z = if sigma > 0.0 {
+                    nd.sample(&mut rng)
+                } else {
+                    0.0
+                };
+                0.8 - dark(i % w as usize, i / w as usize) + z
+            })
+            .collect();
+        Grey {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
+    fn flat(w: u32, h: u32) -> Grey {
+        Grey {
+            width: w,
+            height: h,
+            data: vec![0.8; (w * h) as usize],
+        }
+    }
+
+    #[test]
+    fn tail_quantile_matches_tables() {
+        // standard normal upper-tail quantiles (Abramowitz and Stegun 26.2)
+        for (p, k) in [
+            (0.158_655_253_9, 1.0),
+            (0.022_750_131_9, 2.0),
+            (0.001_349_898_0, 3.0),
+            (1e-6, 4.753_424_309),
+            (1e-9, 5.997_807_015),
+        ] {
+            let got = gaussian_tail_quantile(p);
+            assert!((got - k).abs() < 1e-6, "p {p}: {got} against {k}");
+        }
+    }
+
+    /// The robust sigma of a frame of known Gaussian noise with a small dark animal in it.
+    /// 512 x 512 pixels strided to 65536 samples: relative standard error 1.166 / 256 =
+    /// 0.46 %; the animal (a 12 x 12 square, 0.055 % of the frame) raises the scale by
+    /// about 1.18 x 0.055 % = 0.065 %. Tolerance: the bias plus four standard errors, 1.9 %.
+    #[test]
+    fn robust_noise_recovers_sigma() {
+        for (seed, sigma) in [(3u64, 0.02f32), (4, 0.005)] {
+            let fr = noisy(512, 512, sigma, seed, |c, r| {
+                if (100..112).contains(&c) && (200..212).contains(&r) {
+                    0.6
+                } else {
+                    0.0
+                }
+            });
+            let diff: Vec<f32> = flat(512, 512)
+                .data
+                .iter()
+                .zip(&fr.data)
+                .map(|(b, f)| b - f)
+                .collect();
+            let (med, got) = robust_noise(&diff);
+            let rel = (got / sigma - 1.0).abs();
+            assert!(rel < 0.019, "sigma {sigma}: estimated {got} ({rel:.4} off)");
+            // the median's standard error is 1.2533 sigma / sqrt(n) = 0.005 sigma: 4 of them
+            // and the animal's shift (0.055 % / (2 phi(0)) = 0.0007 sigma)
+            assert!(med.abs() < 0.021 * sigma, "median {med}");
+        }
+    }
+
+    /// Over an empty frame of pure noise, the count of pixels past the weak threshold is
+    /// what its false-alarm rate predicts. 1024 x 1000 pixels at p = 1e-4: binomial mean
+    /// 102.4, standard deviation 10.1; the threshold itself moves with the robust sigma's
+    /// sampling error (0.46 % of k = 3.719 sigmas, so the tail by a factor exp(+-0.46 % x
+    /// (k^2 + 1)) = +-6.8 %, 7 pixels): in all a standard deviation of 12.3, and the count
+    /// must lie within four of them, 53..152.
+    #[test]
+    fn weak_threshold_false_alarms_match_rate() {
+        let (w, h) = (1024u32, 1000u32);
+        let fr = noisy(w, h, 0.02, 11, |_, _| 0.0);
+        let bg = flat(w, h);
+        let diff: Vec<f32> = bg.data.iter().zip(&fr.data).map(|(b, f)| b - f).collect();
+        let p = SilhouetteParams {
+            weak: WeakThreshold::Noise { false_alarm: 1e-4 },
+            ..SilhouetteParams::default()
+        };
+        let t = thresholds(&diff, &p).expect("valid");
+        let over = diff.iter().filter(|&&d| d > t.weak).count();
+        assert!((53..=152).contains(&over), "{over} pixels past {}", t.weak);
+        // and the default rate, 1.02 expected: Poisson, P(more than 8) < 1e-5
+        let t = thresholds(
+            &diff,
+            &SilhouetteParams {
+                weak: WeakThreshold::noise(),
+                ..p
+            },
+        )
+        .expect("valid");
+        let over = diff.iter().filter(|&&d| d > t.weak).count();
+        assert!(over <= 8, "{over} pixels past {}", t.weak);
+    }
+
+    /// A dark blob with a faint appendage joined to it (darker than the noise's weak
+    /// threshold, lighter than the strong one), a faint strip of the same darkening away
+    /// from it, and faint single pixels, on Gaussian noise: hysteresis keeps the blob and
+    /// its appendage, a pixel touching the blob only at a corner included, and drops the
+    /// strip and the single pixels; the strong threshold alone drops the appendage.
+    ///
+    /// Levels: noise sigma 0.01, so the weak threshold is about 4.75 sigma = 0.048; blob
+    /// 0.6 dark, strong threshold half the largest darkening, about 0.32; the faint parts
+    /// 0.15, 10 sigma above the weak threshold and 17 below the strong, so no pixel of
+    /// them lands on the other side of either by chance (probability below 1e-20 each).
+    /// Of the 40000 background pixels about 0.04 pass the weak threshold, and only one
+    /// touching the blob could join it: 1 - 1e-4 of the time, none.
+    #[test]
+    fn hysteresis_keeps_attached_faint_parts_only() {
+        let (w, h) = (200u32, 200u32);
+        let blob = |c: usize, r: usize| (c as i64 - 60).pow(2) + (r as i64 - 100).pow(2) <= 100;
+        // a 2 px wide arm from the blob's right edge, 40 px long
+        let arm = |c: usize, r: usize| (70..110).contains(&c) && (99..101).contains(&r);
+        let strip = |c: usize, r: usize| (140..180).contains(&c) && (30..32).contains(&r);
+        let dots = [(150usize, 150usize), (30, 170), (180, 120)];
+        // the blob's lowest pixel is (60, 110): (61, 111) touches it only at a corner
+        let corner = (61usize, 111usize);
+        let faint = |c: usize, r: usize| {
+            (arm(c, r) && !blob(c, r)) || strip(c, r) || dots.contains(&(c, r)) || (c, r) == corner
+        };
+        let fr = noisy(w, h, 0.01, 5, |c, r| {
+            if blob(c, r) {
+                0.6
+            } else if faint(c, r) {
+                0.15
+            } else {
+                0.0
+            }
+        });
+        let bg = flat(w, h);
+        let hyst = SilhouetteParams {
+            weak: WeakThreshold::noise(),
+            close_passes: 0,
+            ..SilhouetteParams::default()
+        };
+        let m = extract(&fr, &bg, &hyst).expect("same size");
+        let wu = w as usize;
+        for i in 0..(w * h) as usize {
+            let (c, r) = (i % wu, i / wu);
+            let want = blob(c, r) || arm(c, r) || (c, r) == corner;
+            assert_eq!(m.data[i], want, "pixel ({c}, {r})");
+        }
+        let strong_only = SilhouetteParams {
+            weak: WeakThreshold::Off,
+            ..hyst
+        };
+        let m = extract(&fr, &bg, &strong_only).expect("same size");
+        for i in 0..(w * h) as usize {
+            assert_eq!(m.data[i], blob(i % wu, i / wu), "pixel {i}");
+        }
+    }
+
+    /// Noise-free (sigma 0): the weak threshold is the quantisation floor, so a 3-level
+    /// darkening joined to the animal stays and a 2-level one does not.
+    #[test]
+    fn noise_free_weak_threshold_is_the_floor() {
+        let (w, h) = (40u32, 30u32);
+        let fr = noisy(w, h, 0.0, 0, |c, r| match (c, r) {
+            (10..20, 10..20) => 0.6,
+            (20, 15) => 3.0 / 255.0,
+            (20, 12) => 2.0 / 255.0,
+            _ => 0.0,
+        });
+        let p = SilhouetteParams {
+            weak: WeakThreshold::noise(),
+            close_passes: 0,
+            ..SilhouetteParams::default()
+        };
+        let diff: Vec<f32> = flat(w, h)
+            .data
+            .iter()
+            .zip(&fr.data)
+            .map(|(b, f)| b - f)
+            .collect();
+        let t = thresholds(&diff, &p).expect("valid");
+        assert_eq!(t.sigma, 0.0);
+        assert!((t.weak - QUANTISATION_FLOOR).abs() < 1e-7, "{t:?}");
+        let m = extract(&fr, &flat(w, h), &p).expect("same size");
+        assert!(m.get(20, 15) && !m.get(20, 12));
+        assert_eq!(m.count(), 101);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let fr = flat(8, 8);
+        for (weak, fraction, name) in [
+            (
+                WeakThreshold::Noise { false_alarm: 0.0 },
+                0.5,
+                "weak.false_alarm",
+            ),
+            (
+                WeakThreshold::Noise { false_alarm: 0.5 },
+                0.5,
+                "weak.false_alarm",
+            ),
+            (
+                WeakThreshold::Noise {
+                    false_alarm: f64::NAN,
+                },
+                0.5,
+                "weak.false_alarm",
+            ),
+            (WeakThreshold::noise(), 1.0, "threshold_fraction"),
+            (WeakThreshold::Off, 0.0, "threshold_fraction"),
+        ] {
+            let p = SilhouetteParams {
+                weak,
+                threshold_fraction: fraction,
+                ..SilhouetteParams::default()
+            };
+            match extract(&fr, &fr, &p) {
+                Err(DigitizeError::BadParameter { name: n, .. }) => assert_eq!(n, name),
+                other => panic!("{weak:?} {fraction}: {other:?}"),
+            }
+        }
     }
 }
