@@ -19,10 +19,11 @@
 //! body axis's error (whether the silhouettes can tell the shape that the axis needs).
 //! `blur=S` and `noise=S` render every frame with a defocus blur (Gaussian sigma, px) and
 //! fresh pixel noise (sigma, grey levels); `threshold=F` sets the silhouette's strong
-//! threshold (`SilhouetteParams::threshold_fraction`, default 0.5); `hysteresis` and
-//! `no-hysteresis` turn on and off the weak threshold at the frames' own noise
-//! (`WeakThreshold::noise()` against `WeakThreshold::Off`; without either, the default of
-//! `SilhouetteParams`). The thresholds and the silhouettes' mean area per camera are
+//! threshold (`SilhouetteParams::threshold_fraction`, default 0.5); `hysteresis`,
+//! `hysteresis-local` and `no-hysteresis` choose the weak threshold: the frames' own noise
+//! (`WeakThreshold::noise()`), that and half the local contrast
+//! (`WeakThreshold::noise_half_local()`), or none (`WeakThreshold::Off`); without any, the
+//! default of `SilhouetteParams`. The thresholds and the silhouettes' mean area per camera are
 //! printed. `planform-diagnostics` prints where the rendered membrane's area lies about its span
 //! axis, and `pitch-diagnostics` each frame's pitch error beside how edge-on the true wing
 //! is in each view (diagnostics of the error, from the truth; nothing the digitizer uses).
@@ -273,6 +274,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if opt("hysteresis") {
         sp.weak = WeakThreshold::noise();
+    }
+    if opt("hysteresis-local") {
+        sp.weak = WeakThreshold::noise_half_local();
     }
     if opt("no-hysteresis") {
         sp.weak = WeakThreshold::Off;

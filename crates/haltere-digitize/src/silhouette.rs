@@ -244,6 +244,19 @@ pub enum WeakThreshold {
         /// Per-pixel false-alarm probability, in (0, 0.5).
         false_alarm: f64,
     },
+    /// As [`WeakThreshold::Noise`], and a joining pixel must also be darker than half the
+    /// largest darkening within `radius_px` of it (a square window): the half-contrast
+    /// point of the material around it, where a blurred edge's true position is for a
+    /// symmetric blur. The noise threshold alone takes a blurred edge out to where its tail
+    /// meets the noise (in a noise-free image, more than 2 px out at a blur sigma of
+    /// 1 px); half the local contrast puts it at the edge, for the body at the body's
+    /// contrast and for the membrane at the membrane's.
+    NoiseHalfLocal {
+        /// Per-pixel false-alarm probability, in (0, 0.5).
+        false_alarm: f64,
+        /// Half-width of the window, pixels, in 1..=8.
+        radius_px: u32,
+    },
 }
 
 impl WeakThreshold {
@@ -254,10 +267,26 @@ impl WeakThreshold {
     /// pixels, so about 1e-3 false pixels join a frame's silhouette.
     pub const DEFAULT_FALSE_ALARM: f64 = 1e-6;
 
+    /// A step blurred by a Gaussian of sigma s reaches 97.7 % of its full contrast 2 s
+    /// inside its edge, so a window of 2 px finds the material's contrast from its edge for
+    /// a defocus up to s = 1 px (a sharp edge, antialiased only, needs 1 px); a wider one
+    /// reaches the body from more of the wing root, where the body's contrast then sets
+    /// the membrane's threshold.
+    pub const DEFAULT_RADIUS_PX: u32 = 2;
+
     /// The noise rule at [`WeakThreshold::DEFAULT_FALSE_ALARM`].
     pub const fn noise() -> Self {
         Self::Noise {
             false_alarm: Self::DEFAULT_FALSE_ALARM,
+        }
+    }
+
+    /// The noise and half-local-contrast rule at [`WeakThreshold::DEFAULT_FALSE_ALARM`]
+    /// and [`WeakThreshold::DEFAULT_RADIUS_PX`].
+    pub const fn noise_half_local() -> Self {
+        Self::NoiseHalfLocal {
+            false_alarm: Self::DEFAULT_FALSE_ALARM,
+            radius_px: Self::DEFAULT_RADIUS_PX,
         }
     }
 }
@@ -327,6 +356,8 @@ pub struct Thresholds {
     /// The difference's robust sigma ([`robust_noise`]; 0 without hysteresis, where it is
     /// not estimated).
     pub sigma: f32,
+    /// Half-width of the window of the half-local-contrast test, pixels (0: no test).
+    pub local_radius_px: u32,
 }
 
 /// The strong and weak thresholds of a difference image (background minus frame) under
@@ -350,8 +381,10 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
             strong,
             weak: strong,
             sigma: 0.0,
+            local_radius_px: 0,
         }),
-        WeakThreshold::Noise { false_alarm } => {
+        WeakThreshold::Noise { false_alarm }
+        | WeakThreshold::NoiseHalfLocal { false_alarm, .. } => {
             if !(false_alarm > 0.0 && false_alarm < 0.5) {
                 return Err(DigitizeError::BadParameter {
                     name: "weak.false_alarm",
@@ -364,31 +397,58 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
             let weak = med + (k * sigma).max(QUANTISATION_FLOOR);
             // a seed must be no weaker than the pixels it admits: in noise that reaches the
             // strong rule's level, the strong threshold rises to the weak
+            let local_radius_px = match p.weak {
+                WeakThreshold::NoiseHalfLocal { radius_px, .. } => {
+                    if !(1..=8).contains(&radius_px) {
+                        return Err(DigitizeError::BadParameter {
+                            name: "weak.radius_px",
+                            value: f64::from(radius_px),
+                            allowed: "1..=8",
+                        });
+                    }
+                    radius_px
+                }
+                _ => 0,
+            };
             Ok(Thresholds {
                 strong: strong.max(weak),
                 weak,
                 sigma,
+                local_radius_px,
             })
         }
     }
 }
 
-/// Hysteresis (Canny 1986): the pixels above `strong`, and those above `weak` joined to one
-/// of them through 8-connected pixels above `weak`. A depth-first flood from every seed,
-/// each pixel visited once: costs one pass over the image plus the kept pixels' neighbours.
-/// Written here rather than taken from `imageproc` (not a dependency; it would bring a
-/// dozen crates for twenty lines).
-fn hysteresis(diff: &[f32], width: usize, weak: f32, strong: f32) -> Vec<bool> {
+/// Hysteresis (Canny 1986): the pixels above `t.strong`, and those above `t.weak` joined to
+/// one of them through 8-connected pixels above `t.weak` (and, with a local radius, above
+/// half the largest difference within it). A depth-first flood from every seed, each pixel
+/// admitted once: costs one pass over the image plus the kept pixels' neighbours (and
+/// their windows). Written here rather than taken from `imageproc` (not a dependency; it
+/// would bring a dozen crates for twenty lines).
+fn hysteresis(diff: &[f32], width: usize, t: &Thresholds) -> Vec<bool> {
     let n = diff.len();
     let height = n / width.max(1);
-    let mut keep: Vec<bool> = diff.iter().map(|&d| d > strong).collect();
+    let rad = t.local_radius_px as usize;
+    let half_local_max = |j: usize| {
+        let (c, r) = (j % width, j / width);
+        let mut m = 0f32;
+        for rr in r.saturating_sub(rad)..(r + rad + 1).min(height) {
+            let row = &diff[rr * width..(rr + 1) * width];
+            for &d in &row[c.saturating_sub(rad)..(c + rad + 1).min(width)] {
+                m = m.max(d);
+            }
+        }
+        0.5 * m
+    };
+    let mut keep: Vec<bool> = diff.iter().map(|&d| d > t.strong).collect();
     let mut stack: Vec<usize> = (0..n).filter(|&i| keep[i]).collect();
     while let Some(i) = stack.pop() {
         let (c, r) = (i % width, i / width);
         for rr in r.saturating_sub(1)..(r + 2).min(height) {
             for cc in c.saturating_sub(1)..(c + 2).min(width) {
                 let j = rr * width + cc;
-                if !keep[j] && diff[j] > weak {
+                if !keep[j] && diff[j] > t.weak && (rad == 0 || diff[j] > half_local_max(j)) {
                     keep[j] = true;
                     stack.push(j);
                 }
@@ -505,8 +565,10 @@ pub fn median_background(frames: &[Grey]) -> Result<Grey, DigitizeError> {
 /// ([`robust_noise`]; `k` from the false-alarm rate, [`gaussian_tail_quantile`]; at least
 /// [`QUANTISATION_FLOOR`]) is kept when 8-connected to a seed (hysteresis, Canny 1986). So
 /// faint parts joined to the animal stay, a blurred translucent wing among them, while noise
-/// pixels away from it, above the weak threshold by chance, do not. Then the opening and
-/// closing of `p`.
+/// pixels away from it, above the weak threshold by chance, do not. With
+/// [`WeakThreshold::NoiseHalfLocal`] a joining pixel must also pass half the largest
+/// darkening near it, which puts a blurred edge at its half-contrast point rather than
+/// where its tail meets the noise. Then the opening and closing of `p`.
 ///
 /// # Errors
 /// [`DigitizeError::Views`] when the sizes differ, [`DigitizeError::BadParameter`] for a
@@ -530,7 +592,7 @@ pub fn extract(
         .collect();
     let t = thresholds(&diff, p)?;
     let data = if t.weak < t.strong {
-        hysteresis(&diff, frame.width as usize, t.weak, t.strong)
+        hysteresis(&diff, frame.width as usize, &t)
     } else {
         diff.iter().map(|&d| d > t.strong).collect()
     };
@@ -871,6 +933,22 @@ mod tests {
                 "weak.false_alarm",
             ),
             (WeakThreshold::noise(), 1.0, "threshold_fraction"),
+            (
+                WeakThreshold::NoiseHalfLocal {
+                    false_alarm: 1e-6,
+                    radius_px: 0,
+                },
+                0.5,
+                "weak.radius_px",
+            ),
+            (
+                WeakThreshold::NoiseHalfLocal {
+                    false_alarm: 1e-6,
+                    radius_px: 9,
+                },
+                0.5,
+                "weak.radius_px",
+            ),
             (WeakThreshold::Off, 0.0, "threshold_fraction"),
         ] {
             let p = SilhouetteParams {
@@ -883,5 +961,63 @@ mod tests {
                 other => panic!("{weak:?} {fraction}: {other:?}"),
             }
         }
+    }
+
+    /// Standard normal distribution function.
+    fn phi(x: f64) -> f64 {
+        0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+    }
+
+    /// A noise-free defocused frame: a dark body (85 % darkening, columns 20..40, rows
+    /// 20..60) and a translucent wing strip (65 %, 2 px wide, rows 39..41, columns 40..90),
+    /// each blurred by a Gaussian of sigma 1 px (the separable profile
+    /// Phi(b - x) - Phi(a - x) at the pixel centre x), transmissions multiplied, over a
+    /// background of 0.8.
+    ///
+    /// The strip's blurred peak is 0.65 (Phi(1.5) - Phi(-0.5)) = 0.406 of the contrast and
+    /// 0.8 of that is 0.325, below the strong threshold (half the body's 0.68, 0.34): the
+    /// strong rule loses the wing. The noise rule (noise-free: the floor, 2.5 / 255 =
+    /// 0.0098) keeps its blur tail to 2.5 px from its edges (0.52 (Phi(3.5) - Phi(1.5)) =
+    /// 0.035 passes, 0.52 (Phi(4.5) - Phi(2.5)) = 0.003 does not): 6 rows, and the body 2 px
+    /// wider each side (0.68 Phi(-1.5) = 0.045 passes, 0.68 Phi(-2.5) = 0.004 does not). Half
+    /// the local contrast keeps the strip's 2 rows (the next, 0.52 x 0.303 = 0.158, is below
+    /// half its peak, 0.1625) and the body's 20 columns (0.68 Phi(-0.5) = 0.21 < 0.34).
+    #[test]
+    fn half_local_contrast_puts_blurred_edges_in_place() {
+        let (w, h) = (100u32, 80u32);
+        let prof = |x: f64, a: f64, b: f64| phi(b - x) - phi(a - x);
+        let fr = Grey {
+            width: w,
+            height: h,
+            data: (0..(w * h) as usize)
+                .map(|i| {
+                    let (c, r) = ((i % w as usize) as f64 + 0.5, (i / w as usize) as f64 + 0.5);
+                    let body = 0.85 * prof(c, 20.0, 40.0) * prof(r, 20.0, 60.0);
+                    let wing = 0.65 * prof(c, 40.0, 90.0) * prof(r, 39.0, 41.0);
+                    (0.8 * (1.0 - body) * (1.0 - wing)) as f32
+                })
+                .collect(),
+        };
+        let bg = flat(w, h);
+        let run = |weak| {
+            let p = SilhouetteParams {
+                weak,
+                close_passes: 0,
+                ..SilhouetteParams::default()
+            };
+            extract(&fr, &bg, &p).expect("same size")
+        };
+        // rows of the wing kept at column 70, columns of the body kept at row 30
+        let rows = |m: &Mask| (0..80).filter(|&r| m.get(70, r)).collect::<Vec<_>>();
+        let cols = |m: &Mask| (0..100).filter(|&c| m.get(c, 30)).collect::<Vec<_>>();
+        let strong = run(WeakThreshold::Off);
+        assert!(rows(&strong).is_empty());
+        assert_eq!(cols(&strong), (20..40).collect::<Vec<_>>());
+        let noise = run(WeakThreshold::noise());
+        assert_eq!(rows(&noise), (37..43).collect::<Vec<_>>());
+        assert_eq!(cols(&noise), (18..42).collect::<Vec<_>>());
+        let local = run(WeakThreshold::noise_half_local());
+        assert_eq!(rows(&local), vec![39, 40]);
+        assert_eq!(cols(&local), (20..40).collect::<Vec<_>>());
     }
 }
