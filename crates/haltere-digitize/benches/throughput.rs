@@ -4,12 +4,15 @@
 //! as `haltere digitize` does it (body estimated on every second frame and smoothed, wing
 //! plates refined against the silhouettes, mirror pitches resolved by continuity), at the
 //! default voxel (two pixel footprints) and at one pixel footprint, on one- and
-//! two-thread rayon pools. Also single frames on their own (full body search on each).
+//! two-thread rayon pools. Also single frames on their own (full body search on each), and
+//! the silhouette step alone on one 1024 x 1000 view (background subtraction, threshold and
+//! closing), with the strong threshold only and with hysteresis (element: one view).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use haltere_digitize::pipeline::{
     DEFAULT_VOXEL_PIXELS, DigitizeParams, digitize_frame, digitize_sequence,
 };
+use haltere_digitize::silhouette::{Grey, SilhouetteParams, WeakThreshold, extract};
 use haltere_digitize::synth::{Kinematics, ModelInsect, orthogonal_rig, render_masks};
 
 /// Frames per sequence: a chunk of the digitizer (64 frames) and a wingbeat and a half.
@@ -75,6 +78,77 @@ fn bench(c: &mut Criterion) {
             })
         })
     });
+    g.finish();
+    silhouettes(c);
+}
+
+/// One 1024 x 1000 view: a flat background at 200 grey levels, a dark 60 x 40 px body
+/// (15 % let through) with a faint 4 x 80 px wing (35 %), and pixel noise of 6 grey levels
+/// (a fixed pseudo-random pattern), as 8-bit values.
+fn silhouettes(c: &mut Criterion) {
+    let (w, h) = (1024usize, 1000usize);
+    let bg = Grey {
+        width: w as u32,
+        height: h as u32,
+        data: vec![200.0 / 255.0; w * h],
+    };
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let data = (0..w * h)
+        .map(|i| {
+            let (col, row) = (i % w, i / w);
+            let t = if (480..540).contains(&col) && (480..520).contains(&row) {
+                0.15
+            } else if (540..620).contains(&col) && (498..502).contains(&row) {
+                0.35
+            } else {
+                1.0
+            };
+            // sum of four uniforms (xorshift), sd 6 grey levels
+            let mut z = 0.0;
+            for _ in 0..4 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                z += (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            }
+            let g = (200.0 * t + z * 6.0 * 3f64.sqrt())
+                .round()
+                .clamp(0.0, 255.0);
+            (g / 255.0) as f32
+        })
+        .collect();
+    let frame = Grey {
+        width: w as u32,
+        height: h as u32,
+        data,
+    };
+    let mut g = c.benchmark_group("silhouette");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(1));
+    for (name, weak, close_passes) in [
+        ("strong threshold only", WeakThreshold::Off, 1),
+        ("hysteresis (noise)", WeakThreshold::noise(), 1),
+        (
+            "hysteresis (noise, half local)",
+            WeakThreshold::noise_half_local(),
+            1,
+        ),
+        ("strong threshold only, no closing", WeakThreshold::Off, 0),
+        (
+            "hysteresis (noise, half local), no closing",
+            WeakThreshold::noise_half_local(),
+            0,
+        ),
+    ] {
+        let p = SilhouetteParams {
+            weak,
+            close_passes,
+            ..SilhouetteParams::default()
+        };
+        g.bench_function(format!("1024 x 1000 view, {name}"), |b| {
+            b.iter(|| extract(&frame, &bg, &p).expect("same size").count())
+        });
+    }
     g.finish();
 }
 
