@@ -244,8 +244,9 @@ pub enum WeakThreshold {
         /// Per-pixel false-alarm probability, in (0, 0.5).
         false_alarm: f64,
     },
-    /// As [`WeakThreshold::Noise`], and a joining pixel must also be darker than half the
-    /// largest darkening within `radius_px` of it (a square window): the half-contrast
+    /// As [`WeakThreshold::Noise`], and every pixel kept (the strong ones too) must also be
+    /// darker than half the largest darkening within `radius_px` of it (a square window):
+    /// the strong threshold then says only which regions are the animal, and the half-contrast
     /// point of the material around it, where a blurred edge's true position is for a
     /// symmetric blur. The noise threshold alone takes a blurred edge out to where its tail
     /// meets the noise (in a noise-free image, more than 2 px out at a blur sigma of
@@ -421,8 +422,8 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
 }
 
 /// Hysteresis (Canny 1986): the pixels above `t.strong`, and those above `t.weak` joined to
-/// one of them through 8-connected pixels above `t.weak` (and, with a local radius, above
-/// half the largest difference within it). A depth-first flood from every seed, each pixel
+/// one of them through 8-connected pixels above `t.weak`; with a local radius, every pixel
+/// kept, seeds included, must also be above half the largest difference within it. A depth-first flood from every seed, each pixel
 /// admitted once: costs one pass over the image plus the kept pixels' neighbours (and
 /// their windows). Written here rather than taken from `imageproc` (not a dependency; it
 /// would bring a dozen crates for twenty lines).
@@ -443,6 +444,17 @@ fn hysteresis(diff: &[f32], width: usize, t: &Thresholds) -> Vec<bool> {
     };
     let mut keep: Vec<bool> = diff.iter().map(|&d| d > t.strong).collect();
     let mut stack: Vec<usize> = (0..n).filter(|&i| keep[i]).collect();
+    if rad > 0 {
+        // the strong threshold says which regions are the animal, the local test where
+        // their edges are: a seed on the edge of a darker material, below half its contrast,
+        // is dropped like any other pixel there, so the edge does not move with the strong
+        // fraction (the plateau of each region passes and seeds it)
+        stack.retain(|&i| {
+            let pass = diff[i] > half_local_max(i);
+            keep[i] = pass;
+            pass
+        });
+    }
     while let Some(i) = stack.pop() {
         let (c, r) = (i % width, i / width);
         for rr in r.saturating_sub(1)..(r + 2).min(height) {
@@ -566,9 +578,9 @@ pub fn median_background(frames: &[Grey]) -> Result<Grey, DigitizeError> {
 /// [`QUANTISATION_FLOOR`]) is kept when 8-connected to a seed (hysteresis, Canny 1986). So
 /// faint parts joined to the animal stay, a blurred translucent wing among them, while noise
 /// pixels away from it, above the weak threshold by chance, do not. With
-/// [`WeakThreshold::NoiseHalfLocal`] a joining pixel must also pass half the largest
+/// [`WeakThreshold::NoiseHalfLocal`] every pixel kept must also pass half the largest
 /// darkening near it, which puts a blurred edge at its half-contrast point rather than
-/// where its tail meets the noise. Then the opening and closing of `p`.
+/// where its tail meets the noise, and not where the strong fraction happens to cut it. Then the opening and closing of `p`.
 ///
 /// # Errors
 /// [`DigitizeError::Views`] when the sizes differ, [`DigitizeError::BadParameter`] for a
@@ -1019,5 +1031,19 @@ mod tests {
         let local = run(WeakThreshold::noise_half_local());
         assert_eq!(rows(&local), vec![39, 40]);
         assert_eq!(cols(&local), (20..40).collect::<Vec<_>>());
+        // a strong fraction of 0.3 (0.204) seeds the strip itself and the body's column 19
+        // (0.21): the strong rule alone widens the body, the local test keeps the mask
+        let p3 = SilhouetteParams {
+            threshold_fraction: 0.3,
+            close_passes: 0,
+            ..SilhouetteParams::default()
+        };
+        let strong3 = extract(&fr, &bg, &p3).expect("same size");
+        assert_eq!(cols(&strong3), (19..41).collect::<Vec<_>>());
+        let local3 = SilhouetteParams {
+            weak: WeakThreshold::noise_half_local(),
+            ..p3
+        };
+        assert_eq!(extract(&fr, &bg, &local3).expect("same size"), local);
     }
 }
