@@ -1,7 +1,9 @@
 //! Wing kinematics from multi-camera high-speed video (Faruque 2011, Chapter 2).
 //!
 //! The measurement path: calibrated cameras ([`camera`], fitted to 3D-2D point
-//! correspondences by [`calibrate`]) and silhouettes ([`silhouette`]) give
+//! correspondences by [`calibrate`]) and silhouettes ([`silhouette`]: background
+//! subtraction, a hysteresis threshold set by each frame's darkest pixels, its own noise and
+//! the local contrast) give
 //! a visual hull by voxel carving ([`carve`]); the body template is placed in the hull and
 //! refined against the silhouettes ([`body_fit`]); the hull is split into body and two
 //! wings ([`segment`]); each wing is fitted with a least-squares plane ([`wing_fit`], eq

@@ -209,7 +209,7 @@ pub struct SilhouetteParams {
     pub threshold_fraction: f64,
     /// The weak threshold of a hysteresis rule (Canny 1986): pixels above it are kept when
     /// 8-connected to a pixel above the strong one. [`WeakThreshold::Off`] keeps the strong
-    /// threshold alone.
+    /// threshold alone. Default [`WeakThreshold::noise_half_local`].
     #[serde(default)]
     pub weak: WeakThreshold,
     /// Opening passes (3x3) to remove noise. Off by default: an opening also erases
@@ -231,10 +231,9 @@ impl Default for SilhouetteParams {
 }
 
 /// The weak (low) threshold of the silhouette's hysteresis.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum WeakThreshold {
-    /// No hysteresis: the strong threshold alone decides.
-    #[default]
+    /// No hysteresis: the strong threshold alone decides (the rule before hysteresis).
     Off,
     /// The difference image's own noise: its median plus `k` robust sigmas, `k` the
     /// Gaussian upper-tail quantile of `false_alarm` (the probability that a pixel of pure
@@ -289,6 +288,16 @@ impl WeakThreshold {
             false_alarm: Self::DEFAULT_FALSE_ALARM,
             radius_px: Self::DEFAULT_RADIUS_PX,
         }
+    }
+}
+
+/// The default: [`WeakThreshold::noise_half_local`]. On the rig benchmark (README) it holds
+/// the wing angles' errors under 3 deg with a 1 px defocus, where the strong threshold alone
+/// lets pitch reach 3.7-4.2 deg, and it makes the figures depend four times less on the
+/// strong fraction; the noise rule alone widens a blurred silhouette by its tail.
+impl Default for WeakThreshold {
+    fn default() -> Self {
+        Self::noise_half_local()
     }
 }
 
@@ -1035,6 +1044,7 @@ mod tests {
         // (0.21): the strong rule alone widens the body, the local test keeps the mask
         let p3 = SilhouetteParams {
             threshold_fraction: 0.3,
+            weak: WeakThreshold::Off,
             close_passes: 0,
             ..SilhouetteParams::default()
         };
