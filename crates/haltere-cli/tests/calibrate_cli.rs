@@ -116,3 +116,36 @@ fn stages_must_name_one_vehicle() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Two targets that one key cannot meet together (the hover frequency at 190 and at 250 Hz,
+/// equal sigmas): the table says how many are within 2x and names the pair as pulling
+/// against each other, exactly opposed at the optimum between them.
+#[test]
+fn calibrate_names_targets_that_pull_against_each_other() {
+    let dir = std::env::temp_dir().join(format!("haltere-calibrate-pull-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let spec = dir.join("f0.toml");
+    std::fs::write(
+        &spec,
+        "vehicle = \"drosophila-male\"\ntime_steps = 64\nblade_elements = 8\n\
+         [[free]]\nkey = \"wing.r2_hat\"\n\
+         [[target]]\nname = \"f0 low\"\ntrim = \"f\"\nvalue = 190.0\nsigma = 2.0\n\
+         [[target]]\nname = \"f0 high\"\ntrim = \"f\"\nvalue = 250.0\nsigma = 2.0\n",
+    )
+    .expect("write spec");
+    let (ok, stdout, err) = haltere(&["calibrate", spec.to_str().expect("utf-8")]);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.contains("targets within 2x (same sign): 2 of 2 at the start, 2 calibrated"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("pull against each other: f0 low and f0 high (cosine -1.00"),
+        "{stdout}"
+    );
+    assert!(
+        err.contains("done:") && err.contains("model evaluations"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
