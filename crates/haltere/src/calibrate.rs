@@ -89,7 +89,7 @@ pub const HIGH_CORRELATION: f64 = 0.95;
 
 /// Singular values of the column-scaled sensitivity matrix below this fraction of the
 /// largest one count as lost rank. The sensitivities are central differences of a model
-/// whose trim converges to 1e-10 with a step of 1e-4 ([`DIFF_STEP`]), so each carries noise
+/// whose trim converges to 1e-10 with a step of 1e-4, so each carries noise
 /// of about 1e-10 / 1e-4 = 1e-6 of its scale: a direction weaker than that cannot be told
 /// from none. (An exact invariance, such as mass, inertias and wing area scaled together,
 /// which leaves every derivative per unit mass and the trim unchanged, shows up near 1e-8.)
