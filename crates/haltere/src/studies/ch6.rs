@@ -239,6 +239,7 @@ pub fn female_vs_male(
             ),
             _ => lateral_reason(name, ours, theirs),
         },
+        Some(f.roll_gain),
     )?;
     let fe = fid.fit.model.poles()?;
     let me = mid.fit.model.poles()?;

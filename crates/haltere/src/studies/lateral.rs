@@ -294,6 +294,7 @@ pub fn report_model(
     free: &[(&str, &str, &str)],
     published: &PublishedEntries<'_>,
     why: &Reason<'_>,
+    roll_loop: Option<f64>,
 ) -> Result<()> {
     for (name, (theirs, _, source)) in published {
         if !free.iter().any(|(n, ..)| n == name) {
@@ -338,6 +339,25 @@ pub fn report_model(
                 continue;
             }
         };
+        // The published haltere-on models carry the roll loop (eq 6.3, u = -K x with the
+        // roll gain on p): A_on = A - B K changes the p column only, by the entry's Phi_d
+        // control derivative times the gain. The fit's bare airframe, closed the same way,
+        // is what those numbers are compared with; the bare value is kept as a number.
+        let ours = match roll_loop {
+            Some(k) if *col == "p" && start.input_index("Phi_d").is_ok() => {
+                let b = match free
+                    .iter()
+                    .find(|(_, rr, cc)| rr == row && *cc == "Phi_d")
+                    .and_then(|(n, ..)| id.param(n))
+                {
+                    Some(par) => par.value,
+                    None => start.b[(start.state_index(row)?, start.input_index("Phi_d")?)],
+                };
+                r.number(&format!("{key}/bare"), ours);
+                ours - b * k
+            }
+            _ => ours,
+        };
         match published.get(name) {
             Some((theirs, tol, source)) => {
                 let reason = match note {
@@ -374,8 +394,9 @@ pub fn lateral_reason(name: &str, ours: f64, theirs: f64) -> String {
         "N_beta_d" => "our differential stroke-plane yaw control follows our vehicle file's \
                        hinge geometry and inertia, which the dissertation only partly states"
             .into(),
-        "Lp" => "ours is the bare airframe's roll damping (identified from the wings' total \
-                 input); the published value includes the haltere roll loop"
+        "Lp" => "ours is the identified bare airframe's roll damping closed with the static \
+                 roll loop (Lp - L_Phi_d k, eq 6.3, k the pitch gain's magnitude: an estimate), \
+                 as the published haltere-on value carries the loop"
             .into(),
         "Lv" => "the within-stroke simulation's sideslip-to-roll derivative comes out a quarter \
                  of our stroke-averaged one (the lateral modes are where averaging is least \

@@ -255,7 +255,8 @@ fn ch4_published_decoupled_models_give_eq_4_16() {
 }
 
 /// The yaw-only model (eq 4.13) identified from the within-stroke simulation agrees with our
-/// stroke-averaged N_r and N_beta_d within three Cramer-Rao deviations plus 10 %. The yaw
+/// stroke-averaged N_r and N_beta_d within three Cramer-Rao deviations plus 10 %, and the
+/// identified roll damping closed with the static roll loop with our closed linearization. The yaw
 /// subsidence of our vehicle is faster than a stroke (|N_r| T ~ 1.3), beyond the
 /// small-|lambda T| regime where averaging theory bounds the bias (see the ch3 test), so
 /// the allowance is the 10 % the studies grant identified values without a printed
@@ -265,7 +266,7 @@ fn ch4_published_decoupled_models_give_eq_4_16() {
 /// coupled bare-airframe model keeps the pole structure of our linearized bare airframe:
 /// an unstable roll-sideslip oscillation and two stable subsidences (roll and yaw).
 #[test]
-fn ch4_identified_yaw_damping_agrees_with_our_linearization() {
+fn ch4_identified_lateral_damping_agrees_with_our_linearization() {
     let r = run("ch4-hover-lateral");
     let s = "ch4-hover-lateral";
     let n = |k: &str| r.numbers[&format!("{s}/{k}")];
@@ -286,6 +287,28 @@ fn ch4_identified_yaw_damping_agrees_with_our_linearization() {
         assert!(
             (id - lin).abs() <= 3.0 * cr / 100.0 * id.abs() + 0.10 * lin.abs(),
             "{name}: identified {id} vs linearized {lin} (CR {cr} %)"
+        );
+    }
+    // The roll damping the published haltere-on tables carry: the identified bare airframe
+    // closed with the static roll loop, Lp - L_Phi_d k, against our linearized model closed
+    // the same way, within three Cramer-Rao deviations of the two identified entries (a
+    // bound on the deviation of their combination) plus the 10 % above.
+    let k = n("identification/roll_gain_rad_per_rad_s");
+    for model in ["roll", "coupled"] {
+        let g = format!("identified/{model}");
+        let closed = ours(&format!("{g}/Lp"));
+        let bare = n(&format!("{g}/Lp/bare"));
+        let l_phi_d = ours(&format!("{g}/L_Phi_d"));
+        assert!(
+            (closed - (bare - l_phi_d * k)).abs() <= 1e-9 * closed.abs(),
+            "{model}: {closed} is not {bare} - {l_phi_d} x {k}"
+        );
+        let sigma = n(&format!("{g}/Lp/cr_percent")) / 100.0 * bare.abs()
+            + k.abs() * n(&format!("{g}/L_Phi_d/cr_percent")) / 100.0 * l_phi_d.abs();
+        let lin = ours("lateral/Lp");
+        assert!(
+            (closed - lin).abs() <= 3.0 * sigma + 0.10 * lin.abs(),
+            "{model}: closed identified Lp {closed} vs closed linearized {lin} (sigma {sigma})"
         );
     }
     let fct = ours("fct/N_r");

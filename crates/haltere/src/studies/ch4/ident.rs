@@ -76,6 +76,7 @@ pub fn run(
                 &YAW_FREE,
                 &yaw_pub,
                 &lateral_reason,
+                None,
             )?;
             bode_figures(r, id, &[("r", "beta_d")], "yaw only")?;
         }
@@ -104,6 +105,7 @@ pub fn run(
                 &ROLL_FREE,
                 &roll_pub,
                 &lateral_reason,
+                Some(lat.roll_gain),
             )?;
             bode_figures(
                 r,
@@ -145,6 +147,7 @@ pub fn run(
                 &coupled_free(),
                 &coupled_pub,
                 &lateral_reason,
+                Some(lat.roll_gain),
             )?;
             r.notes.push(format!(
                 "Coupled lateral model (eq 4.15): structure reduction dropped {}.",

@@ -135,6 +135,7 @@ pub fn run(
                      partly stated"
                         .to_string()
                 },
+                None,
             )?;
             let cloud = pole_cloud(id, table, p.monte_carlo_samples, p.seed)?;
             for (k, z) in cloud.nominal.iter().enumerate() {
