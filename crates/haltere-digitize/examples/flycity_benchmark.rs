@@ -35,7 +35,7 @@
 //! with their reasons, the body-axis error of the per-frame voxel template estimate, of
 //! the same refined on the silhouettes and of the track the digitizer uses, how far the
 //! manual fit's own body axis moves from frame to frame and lies off its own line in time,
-//! and the digitizer's frames per second (masks in memory; rendering, decoding and thresholding
+//! the track's error measured between the two bodies' principal long axes, and the digitizer's frames per second (masks in memory; rendering, decoding and thresholding
 //! not counted) on the rayon pool (set `RAYON_NUM_THREADS=1` for the per-core figure).
 
 use std::path::{Path, PathBuf};
@@ -54,8 +54,8 @@ use haltere_digitize::silhouette::{
     Grey, Integral, Mask, SilhouetteParams, WeakThreshold, extract, read_grey, thresholds,
 };
 use haltere_digitize::synth::{
-    FLYTRACKER_ORIGIN_FROM_TAIL, HingeMeasure, MeshImaging, MeshInsect, ModelInsect,
-    flytracker_hinges, read_pose_table, render_mesh_frame,
+    Ellipsoid, FLYTRACKER_ORIGIN_FROM_TAIL, HingeMeasure, Mesh, MeshImaging, MeshInsect,
+    ModelInsect, flytracker_hinges, read_pose_table, render_mesh_frame,
 };
 use nalgebra::Vector3;
 
@@ -689,6 +689,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         2 * half + 1,
         own_line.iter().sum::<f64>() / own_line.len().max(1) as f64
     );
+    // The two body models draw their long axes differently: the template's x through its
+    // ellipsoids' centres with the abdomen ventral of it, flytracker's frame its own. A
+    // definition both share is the principal long axis of each body's volume (the largest
+    // second moment, uniform density). Its tilt below each frame's x, and the track's error
+    // measured between the principal axes: what is left once the convention is the same.
+    let tmpl_axis = principal_axis_of_ellipsoids(&[model.head, model.thorax, model.abdomen]);
+    let mesh_axis = principal_axis_of_mesh(&fly.body);
+    let tilt = |a: &Vector3<f64>| a.z.atan2(a.x).to_degrees();
+    let mut principal_err: Vec<f64> = Vec::new();
+    for (t, row) in track.iter().zip(&rows) {
+        let Some((_, a)) = t else { continue };
+        let right = a.cross(&up).normalize();
+        let b = nalgebra::Matrix3::from_columns(&[*a, right, a.cross(&right)]);
+        let rt = row.pose.body.to_rotation_matrix();
+        principal_err.push((b * tmpl_axis).angle(&(rt * mesh_axis)).to_degrees());
+    }
+    principal_err.sort_by(f64::total_cmp);
+    println!(
+        "principal long axis below each frame's x: template {:+.2} deg, mesh {:+.2} deg; track \
+         error between the principal axes ({} frames): mean {:.2} deg, median {:.2}, max {:.2}",
+        tilt(&tmpl_axis),
+        tilt(&mesh_axis),
+        principal_err.len(),
+        principal_err.iter().sum::<f64>() / principal_err.len().max(1) as f64,
+        principal_err
+            .get(principal_err.len() / 2)
+            .copied()
+            .unwrap_or(f64::NAN),
+        principal_err.last().copied().unwrap_or(f64::NAN)
+    );
     for (what, mut e) in [
         ("per-frame voxel template estimate", voxel_err),
         ("per-frame, refined on the silhouettes", sil_err),
@@ -712,4 +742,54 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
+}
+
+/// The principal long axis (largest second moment) of uniform solid ellipsoids with axes along
+/// the body axes, overlaps counted twice (as the mesh parts below), pointing forward.
+fn principal_axis_of_ellipsoids(parts: &[Ellipsoid]) -> Vector3<f64> {
+    // A solid ellipsoid of semi-axes a, b, c: volume 4/3 pi abc, second moments V a^2 / 5, ...
+    let mut v = 0.0;
+    let mut m1 = Vector3::zeros();
+    let mut m2 = nalgebra::Matrix3::zeros();
+    for e in parts {
+        let [a, b, c] = e.semi_axes_m;
+        let vol = 4.0 / 3.0 * std::f64::consts::PI * a * b * c;
+        let centre = Vector3::from(e.centre_body_m);
+        v += vol;
+        m1 += vol * centre;
+        m2 += vol
+            * (nalgebra::Matrix3::from_diagonal(&Vector3::new(a * a, b * b, c * c)) / 5.0
+                + centre * centre.transpose());
+    }
+    long_axis(v, m1, m2)
+}
+
+/// The principal long axis of a closed triangle mesh's volume, pointing forward: signed
+/// tetrahedra from the origin, each `(0, a, b, c)` with volume `det[a b c] / 6` and second
+/// moment `V / 20 (a a' + b b' + c c' + (a + b + c)(a + b + c)')` (Tonon 2004, J Math Stat
+/// 1:8, eq 2-3, in matrix form).
+fn principal_axis_of_mesh(mesh: &Mesh) -> Vector3<f64> {
+    let mut v = 0.0;
+    let mut m1 = Vector3::zeros();
+    let mut m2 = nalgebra::Matrix3::zeros();
+    for [a, b, c] in &mesh.triangles {
+        let vol = a.dot(&b.cross(c)) / 6.0;
+        let s = a + b + c;
+        v += vol;
+        m1 += vol * s / 4.0;
+        m2 += vol / 20.0
+            * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
+    }
+    long_axis(v, m1, m2)
+}
+
+/// The eigenvector of the largest eigenvalue of the covariance `m2 / v - mean mean'`, the
+/// direction of the largest spread, signed to point along +x.
+fn long_axis(v: f64, m1: Vector3<f64>, m2: nalgebra::Matrix3<f64>) -> Vector3<f64> {
+    let mean = m1 / v;
+    let cov = m2 / v - mean * mean.transpose();
+    let eig = cov.symmetric_eigen();
+    let k = eig.eigenvalues.imax();
+    let a: Vector3<f64> = eig.eigenvectors.column(k).into_owned();
+    if a.x < 0.0 { -a } else { a }
 }
