@@ -129,11 +129,13 @@ pub fn run(
                 &lin,
                 table,
                 &published,
-                &|_, _, _| {
-                    "identified from our Calliphora's simulation at our trim (theta and phi_off \
-                     differ from Fig 8.2); the dissertation's forward-flight kinematics are only \
-                     partly stated"
-                        .to_string()
+                &|name, _, _| {
+                    format!(
+                        "identified from our Calliphora's simulation at our trim (theta and \
+                         phi_off differ from Fig 8.2); the dissertation's forward-flight \
+                         kinematics are only partly stated{}",
+                        super::heave_note(name)
+                    )
                 },
                 None,
             )?;

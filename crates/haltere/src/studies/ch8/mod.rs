@@ -46,6 +46,16 @@ fn identified_tol() -> Tolerance {
     Tolerance::rel(IDENTIFIED_REL, IDENTIFIED_BASIS)
 }
 
+/// For Table 8.1's heave row: the dissertation's own caveat on it.
+pub(super) fn heave_note(name: &str) -> &'static str {
+    if name.starts_with('Z') {
+        "; the dissertation says its forward-flight model structure did not meet its \
+         convergence criteria, particularly in the heave dynamics (sec 8.4)"
+    } else {
+        ""
+    }
+}
+
 /// Runs the study.
 pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let v = Vehicle::load("calliphora")?;
@@ -90,7 +100,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     for (name, row, col) in TABLE_8_1 {
         r.compare(
             Comparison::new(format!("longitudinal/{name}"), "Table 8.1", "SI, rad", lon.entry(row, col)?, num(doc, sec, &format!("table_8_1.{name}"))?, identified_tol())
-                .because("quasi-steady stroke-averaged derivative against one identified in closed loop from the within-stroke simulation"),
+                .because(format!("quasi-steady stroke-averaged derivative against one identified in closed loop from the within-stroke simulation{}", heave_note(name))),
         );
     }
     let printed = poles(doc, sec, "poles")?;
