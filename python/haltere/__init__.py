@@ -32,6 +32,7 @@ __all__ = [
     "TrimError",
     "Vehicle",
     "analyze",
+    "calibrate",
     "digitize",
     "digitize_many",
     "identify",
@@ -166,6 +167,30 @@ def identify(
             paths[0], os.fspath(structure), reduce, paths[1]
         )
     return {"summary": summary, "model": model, "skipped": skipped}
+
+
+def calibrate(spec: PathLike, vehicle: "Vehicle | None" = None) -> dict[str, Any]:
+    """Fit numeric vehicle keys to published or measured numbers, as ``haltere calibrate``.
+
+    Parameters
+    ----------
+    spec : path
+        The calibration file (TOML): ``vehicle``, ``[[free]]`` keys with bounds,
+        ``[[target]]`` numbers with sigmas, optional ``[[condition]]`` flight conditions.
+    vehicle : Vehicle, optional
+        Start from this vehicle instead of the one the file names (a later stage of a
+        staged calibration, or a variant made with :meth:`Vehicle.with_params`).
+
+    Returns
+    -------
+    dict
+        ``summary``: the command's ``--json`` output (keys with Cramer-Rao bounds and
+        whether each is identifiable or held at a bound, residuals, correlations, rank and
+        condition, and the pairs of targets that pull against each other);
+        ``vehicle``: the calibrated :class:`Vehicle` (unidentifiable keys left as they were).
+    """
+    summary, calibrated = _native.calibrate(os.fspath(spec), vehicle)
+    return {"summary": summary, "vehicle": calibrated}
 
 
 def analyze(model: Model, reverse_sign: Sequence[str] = ()) -> dict[str, Any]:

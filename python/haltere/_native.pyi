@@ -143,6 +143,7 @@ def reach(
 def identify(
     data: str, structure: str, reduce: bool = False, verify: Optional[str] = None
 ) -> tuple[dict[str, Any], Model, list[str]]: ...
+def calibrate(spec: str, vehicle: Optional[Vehicle] = None) -> tuple[dict[str, Any], Vehicle]: ...
 def digitize(
     views: str,
     calibration: str,

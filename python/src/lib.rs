@@ -715,6 +715,40 @@ fn identify<'py>(
     ))
 }
 
+/// Calibrates vehicle keys to published or measured numbers (`haltere calibrate --json`): a
+/// calibration file by path, starting from `vehicle` when given (else the vehicle the file
+/// names); returns the summary (dict) and the calibrated vehicle (the identifiable keys set
+/// to their fitted values).
+#[pyfunction]
+#[pyo3(signature = (spec, vehicle = None))]
+fn calibrate<'py>(
+    py: Python<'py>,
+    spec: PathBuf,
+    vehicle: Option<&Vehicle>,
+) -> PyResult<(Bound<'py, PyAny>, Vehicle)> {
+    let s = haltere::calibrate::Spec::load(&spec).map_err(value_err)?;
+    let base = match vehicle {
+        Some(v) => (*v.inner).clone(),
+        None => haltere::flight::Vehicle::load(&s.vehicle).map_err(flight_err)?,
+    };
+    let c = py
+        .detach(|| haltere::calibrate::calibrate_vehicle(&s, &base, &|_| {}))
+        .map_err(py_err)?;
+    let fitted: Vec<(&str, toml::Value)> = c
+        .parameters
+        .iter()
+        .filter(|p| p.identifiable)
+        .map(|p| (p.key.as_str(), toml::Value::Float(p.value)))
+        .collect();
+    let calibrated = base.with_params(&fitted).map_err(flight_err)?;
+    Ok((
+        serialize_to_py(py, &c)?,
+        Vehicle {
+            inner: Arc::new(calibrated),
+        },
+    ))
+}
+
 /// Digitizes one recording (`haltere digitize`): a folder of per-camera frame folders and
 /// a DLT calibration CSV; returns the angle CSV text (the columns of
 /// `haltere digitize -o`), the skipped frames' errors and the voxel edge used (m).
@@ -806,6 +840,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(reach, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(digitize, m)?)?;
     m.add_function(wrap_pyfunction!(reproduce, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -107,3 +107,37 @@ def test_reproduce_returns_the_reports_results(cli, tmp_path):
         assert "already exists" in str(e)
     else:
         raise AssertionError("an existing report folder was overwritten without force")
+
+
+CALIBRATION = """
+vehicle = "drosophila-male"
+time_steps = 64
+blade_elements = 8
+[[free]]
+key = "wing.r2_hat"
+[[target]]
+name = "f0"
+trim = "f"
+value = 230.0
+sigma = 2.0
+"""
+
+
+def test_calibrate_returns_the_commands_fit_and_a_vehicle_that_meets_it(cli, tmp_path):
+    spec = tmp_path / "f0.toml"
+    spec.write_text(CALIBRATION)
+    fit = haltere.calibrate(spec)
+    ref = json.loads(cli("calibrate", str(spec), "--json"))
+    assert fit["summary"] == ref
+    (p,) = fit["summary"]["parameters"]
+    assert p["identifiable"] and not p["at_bound"]
+    v = fit["vehicle"]
+    # the returned vehicle carries the fitted key, and trims at the target within its sigma
+    # (the fit averaged on 64 steps and 8 elements, the trim on the defaults: their
+    # quadratures of one lift differ by far less than the 2 Hz sigma)
+    (line,) = [l for l in v.to_toml().splitlines() if l.startswith("r2_hat =")]
+    assert float(line.split("=")[1]) == p["value"]
+    assert abs(v.trim()["f"] - 230.0) < 2.0
+    # a start given as a Vehicle: the same fit from the same values
+    again = haltere.calibrate(spec, haltere.Vehicle.load("drosophila-male"))
+    assert again["summary"] == fit["summary"]

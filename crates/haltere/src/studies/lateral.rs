@@ -286,6 +286,9 @@ pub fn failed_model(
 /// Records an identified model's parameters (dissertation sign), bounds and our starting
 /// (linearized, roll loop closed) values; compares those in `published`. A published entry
 /// the fit does not return is a not-reproduced row, never left out.
+// Each argument is one of the study's own tables or the model; a struct for one call site
+// pattern would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn report_model(
     r: &mut StudyResult,
     group: &str,
