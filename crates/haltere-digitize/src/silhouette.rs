@@ -83,21 +83,58 @@ impl Mask {
         m
     }
 
+    /// One 3x3 dilation or erosion. Only the foreground's bounding box can change (grown by
+    /// a pixel for a dilation; an erosion keeps nothing outside it), and a fly covers a
+    /// fraction of a percent of a frame, so only that box is visited: the same mask as the
+    /// whole-image pass, in a small part of its time.
     fn morph(&self, dilate: bool) -> Self {
-        let w = self.width as i64;
-        Self::from_fn(self.width, self.height, |i| {
-            let (c, r) = (i as i64 % w, i as i64 / w);
-            let mut any = false;
-            let mut all = true;
-            for dr in -1..=1 {
-                for dc in -1..=1 {
-                    let v = self.get(c + dc, r + dr);
-                    any |= v;
-                    all &= v;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut out = Self {
+            width: self.width,
+            height: self.height,
+            data: vec![false; w * h],
+        };
+        let Some((c0, c1, r0, r1)) = self.bounding_box() else {
+            return out;
+        };
+        let grow = usize::from(dilate);
+        let (c0, r0) = (c0.saturating_sub(grow), r0.saturating_sub(grow));
+        let (c1, r1) = ((c1 + grow).min(w - 1), (r1 + grow).min(h - 1));
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let (ci, ri) = (c as i64, r as i64);
+                let mut any = false;
+                let mut all = true;
+                for dr in -1..=1 {
+                    for dc in -1..=1 {
+                        let v = self.get(ci + dc, ri + dr);
+                        any |= v;
+                        all &= v;
+                    }
                 }
+                out.data[r * w + c] = if dilate { any } else { all };
             }
-            if dilate { any } else { all }
-        })
+        }
+        out
+    }
+
+    /// First and last column and row of the foreground, or `None` for an empty mask.
+    fn bounding_box(&self) -> Option<(usize, usize, usize, usize)> {
+        let w = self.width as usize;
+        let (mut c0, mut c1, mut r0, mut r1) = (usize::MAX, 0, usize::MAX, 0);
+        for (r, row) in self.data.chunks(w.max(1)).enumerate() {
+            // most rows are empty: an OR over the row settles those (it vectorizes)
+            if !row.iter().fold(false, |acc, &x| acc | x) {
+                continue;
+            }
+            let first = row.iter().position(|&x| x).unwrap_or(0);
+            let last = row.iter().rposition(|&x| x).unwrap_or(0);
+            c0 = c0.min(first);
+            c1 = c1.max(last);
+            r0 = r0.min(r);
+            r1 = r;
+        }
+        (c0 != usize::MAX).then_some((c0, c1, r0, r1))
     }
 }
 
@@ -663,6 +700,53 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, DigitizeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The whole-image 3x3 pass the bounding-box one must equal.
+    fn morph_everywhere(m: &Mask, dilate: bool) -> Mask {
+        let w = m.width as i64;
+        Mask::from_fn(m.width, m.height, |i| {
+            let (c, r) = (i as i64 % w, i as i64 / w);
+            let n = (-1..=1)
+                .flat_map(|dr| (-1..=1).map(move |dc| (dc, dr)))
+                .filter(|(dc, dr)| m.get(c + dc, r + dr))
+                .count();
+            if dilate { n > 0 } else { n == 9 }
+        })
+    }
+
+    #[test]
+    fn morphology_on_the_bounding_box_equals_the_whole_image_pass() {
+        // sparse blobs, one touching the image's corner and edges, and an empty mask
+        for (seed, w, h) in [
+            (1u64, 37usize, 23usize),
+            (7, 64, 5),
+            (11, 3, 3),
+            (0, 16, 16),
+        ] {
+            // a fixed pseudo-random pattern (a hash of the index), a third of it set
+            let hash = |i: usize| {
+                (i as u64 ^ seed)
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407)
+                    >> 33
+            };
+            let m = Mask::from_fn(w as u32, h as u32, |i| {
+                let (c, r) = (i % w, i / w);
+                seed != 0 && hash(i) % 3 == 0 && (c < w / 2 || r < 2 || c == w - 1)
+            });
+            for dilate in [true, false] {
+                assert_eq!(
+                    m.morph(dilate).data,
+                    morph_everywhere(&m, dilate).data,
+                    "{seed} {dilate}"
+                );
+            }
+            assert_eq!(m.close(2).data, {
+                let d = morph_everywhere(&morph_everywhere(&m, true), true);
+                morph_everywhere(&morph_everywhere(&d, false), false).data
+            });
+        }
+    }
 
     #[test]
     fn integral_counts_match_brute_force() {
