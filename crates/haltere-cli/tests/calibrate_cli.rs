@@ -16,20 +16,28 @@ fn haltere(args: &[&str]) -> (bool, String, String) {
     )
 }
 
-#[test]
-fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
-    let dir = std::env::temp_dir().join(format!("haltere-calibrate-{}", std::process::id()));
+/// The male with its wing's second moment free, on a coarse averaging (quick to fit).
+const R2_FREE: &str = "vehicle = \"drosophila-male\"\ntime_steps = 64\nblade_elements = 8\n\
+                       [[free]]\nkey = \"wing.r2_hat\"\n";
+
+/// A fresh temporary folder for one test, and a calibration file in it with `targets`
+/// after [`R2_FREE`].
+fn spec_file(tag: &str, targets: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("haltere-calibrate-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let spec = dir.join("f0.toml");
+    std::fs::write(&spec, format!("{R2_FREE}{targets}")).expect("write spec");
+    (dir, spec)
+}
+
+#[test]
+fn calibrate_meets_a_trim_target_and_writes_a_valid_vehicle() {
     // Lift scales with r2^2 at fixed area (eq 3.3), so the hover frequency with r2:
     // f0 ~ 1/r2_hat; one key, one target, met exactly.
-    std::fs::write(
-        &spec,
-        "vehicle = \"drosophila-male\"\ntime_steps = 64\nblade_elements = 8\n\
-         [[free]]\nkey = \"wing.r2_hat\"\n\
-         [[target]]\nname = \"f0\"\ntrim = \"f\"\nvalue = 230.0\nsigma = 2.0\nsource = \"test\"\n",
-    )
-    .expect("write spec");
+    let (dir, spec) = spec_file(
+        "one",
+        "[[target]]\nname = \"f0\"\ntrim = \"f\"\nvalue = 230.0\nsigma = 2.0\nsource = \"test\"\n",
+    );
     let out = dir.join("calibrated.toml");
     let args = [
         "calibrate",
@@ -122,17 +130,11 @@ fn stages_must_name_one_vehicle() {
 /// against each other, exactly opposed at the optimum between them.
 #[test]
 fn calibrate_names_targets_that_pull_against_each_other() {
-    let dir = std::env::temp_dir().join(format!("haltere-calibrate-pull-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let spec = dir.join("f0.toml");
-    std::fs::write(
-        &spec,
-        "vehicle = \"drosophila-male\"\ntime_steps = 64\nblade_elements = 8\n\
-         [[free]]\nkey = \"wing.r2_hat\"\n\
-         [[target]]\nname = \"f0 low\"\ntrim = \"f\"\nvalue = 190.0\nsigma = 2.0\n\
+    let (dir, spec) = spec_file(
+        "pull",
+        "[[target]]\nname = \"f0 low\"\ntrim = \"f\"\nvalue = 190.0\nsigma = 2.0\n\
          [[target]]\nname = \"f0 high\"\ntrim = \"f\"\nvalue = 250.0\nsigma = 2.0\n",
-    )
-    .expect("write spec");
+    );
     let (ok, stdout, err) = haltere(&["calibrate", spec.to_str().expect("utf-8")]);
     assert!(ok, "{err}");
     assert!(

@@ -1245,12 +1245,17 @@ impl Calibration {
             })?;
             let indent: String = lines[i].chars().take_while(|c| c.is_whitespace()).collect();
             lines[i] = format!("{indent}{key} = {:e}", p.value);
+            let spread = if p.cr.is_nan() {
+                "held at its bound by the fit, no Cramer-Rao bound".to_string()
+            } else {
+                format!("Cramer-Rao {:.1} %", p.cr_percent)
+            };
             lines.insert(
                 i,
                 format!(
                     "{indent}# Calibrated by `{command}`: was {:e}; fitted to {targets}; bounds \
-                     [{:e}, {:e}]; Cramer-Rao {:.1} %; final cost {:.4} (from {:.4}).",
-                    p.start, p.bounds[0], p.bounds[1], p.cr_percent, self.cost, self.cost_start
+                     [{:e}, {:e}]; {spread}; final cost {:.4} (from {:.4}).",
+                    p.start, p.bounds[0], p.bounds[1], self.cost, self.cost_start
                 ),
             );
         }
@@ -1529,7 +1534,7 @@ sigma_percent = 5.0
                 p.cr
             );
         }
-        // Either condition alone leaves one key undetermined.
+        // The untrimmed target alone leaves one key undetermined.
         let mut one = spec.clone();
         one.target.truncate(1);
         let c = calibrate(&one, &|_| {}).expect("fits");
@@ -1610,38 +1615,39 @@ sigma_percent = 1.0
             "held at the bound, not unidentifiable: {p:?}"
         );
         assert!(c.condition.is_finite() || c.rank == 0, "{c:?}");
+        let out = c
+            .rewrite(&male_text(), "haltere calibrate t.toml")
+            .expect("rewrites");
+        assert!(out.contains("held at its bound by the fit"), "{out}");
+    }
+
+    /// A file that must be refused, with `expected` in the error.
+    fn refused(text: &str, expected: &str) {
+        let e = Spec::parse(text, "t").expect_err(expected);
+        assert!(format!("{e:#}").contains(expected), "{e:#}");
     }
 
     #[test]
     fn conditions_are_checked_by_name() {
         let named = format!("{SPEC}condition = \"ch5\"\n");
-        let e = Spec::parse(&named, "t").expect_err("no such condition");
-        assert!(
-            format!("{e:#}").contains("target Mq: condition = \"ch5\" names no [[condition]]"),
-            "{e:#}"
+        refused(
+            &named,
+            "target Mq: condition = \"ch5\" names no [[condition]]",
         );
-        let twice =
-            format!("{named}[[condition]]\nname = \"ch5\"\n[[condition]]\nname = \"ch5\"\n");
-        let e = Spec::parse(&twice, "t").expect_err("duplicate");
-        assert!(
-            format!("{e:#}").contains("must be non-empty and unique"),
-            "{e:#}"
+        refused(
+            &format!("{named}[[condition]]\nname = \"ch5\"\n[[condition]]\nname = \"ch5\"\n"),
+            "must be non-empty and unique",
         );
-        let trim_there = format!(
-            "{SPEC}[[target]]\nname = \"f\"\ncondition = \"ch5\"\ntrim = \"f\"\nvalue = 1.0\nsigma = 1.0\n\
-             [[condition]]\nname = \"ch5\"\ntrimmed = false\n"
+        refused(
+            &format!(
+                "{SPEC}[[target]]\nname = \"f\"\ncondition = \"ch5\"\ntrim = \"f\"\nvalue = 1.0\nsigma = 1.0\n\
+                 [[condition]]\nname = \"ch5\"\ntrimmed = false\n"
+            ),
+            "[[condition]] ch5: trim targets need trimmed = true",
         );
-        let e = Spec::parse(&trim_there, "t").expect_err("trim row untrimmed");
-        assert!(
-            format!("{e:#}").contains("[[condition]] ch5: trim targets need trimmed = true"),
-            "{e:#}"
-        );
-        let fast =
-            format!("{named}[[condition]]\nname = \"ch5\"\ntrimmed = false\nspeed_m_s = 2.0\n");
-        let e = Spec::parse(&fast, "t").expect_err("untrimmed forward flight");
-        assert!(
-            format!("{e:#}").contains("speed_m_s = 2 must be 0"),
-            "{e:#}"
+        refused(
+            &format!("{named}[[condition]]\nname = \"ch5\"\ntrimmed = false\nspeed_m_s = 2.0\n"),
+            "speed_m_s = 2 must be 0",
         );
         let ok = format!("{named}[[condition]]\nname = \"ch5\"\ntrimmed = false\n");
         assert!(Spec::parse(&ok, "t").is_ok());
