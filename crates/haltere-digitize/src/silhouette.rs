@@ -123,7 +123,8 @@ impl Mask {
         let w = self.width as usize;
         let (mut c0, mut c1, mut r0, mut r1) = (usize::MAX, 0, usize::MAX, 0);
         for (r, row) in self.data.chunks(w.max(1)).enumerate() {
-            // most rows are empty: an OR over the row settles those (it vectorizes)
+            // most rows are empty: an OR over the row (no early exit, so it vectorizes)
+            // settles those before the searches from either end
             if !row.iter().fold(false, |acc, &x| acc | x) {
                 continue;
             }
@@ -159,21 +160,10 @@ impl Integral {
     /// Builds the table.
     pub fn new(m: &Mask) -> Self {
         let (w, h) = (m.width as usize, m.height as usize);
-        let (mut c0, mut c1, mut r0, mut r1) = (w, 0, h, 0);
-        for (r, row) in m.data.chunks(w.max(1)).enumerate() {
-            // most rows are empty: an OR over the row (no early exit, so it vectorizes)
-            // settles those before the searches from either end
-            if !row.iter().fold(false, |acc, &x| acc | x) {
-                continue;
-            }
-            if let (Some(a), Some(b)) = (row.iter().position(|&x| x), row.iter().rposition(|&x| x))
-            {
-                c0 = c0.min(a);
-                c1 = c1.max(b + 1);
-                r0 = r0.min(r);
-                r1 = r1.max(r + 1);
-            }
-        }
+        // half-open extent of the foreground (an empty box for an empty mask)
+        let (c0, c1, r0, r1) = m
+            .bounding_box()
+            .map_or((w, 0, h, 0), |(c0, c1, r0, r1)| (c0, c1 + 1, r0, r1 + 1));
         let (bw, bh) = (c1.saturating_sub(c0), r1.saturating_sub(r0));
         let mut s = vec![0u32; (bw + 1) * (bh + 1)];
         let (mut sc, mut sr) = (0.0, 0.0);
@@ -442,8 +432,6 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
             let k = gaussian_tail_quantile(false_alarm) as f32;
             let (med, sigma) = robust_noise(diff);
             let weak = med + (k * sigma).max(QUANTISATION_FLOOR);
-            // a seed must be no weaker than the pixels it admits: in noise that reaches the
-            // strong rule's level, the strong threshold rises to the weak
             let local_radius_px = match p.weak {
                 WeakThreshold::NoiseHalfLocal { radius_px, .. } => {
                     if !(1..=8).contains(&radius_px) {
@@ -458,6 +446,8 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
                 _ => 0,
             };
             Ok(Thresholds {
+                // a seed must be no weaker than the pixels it admits: in noise that reaches
+                // the strong rule's level, the strong threshold rises to the weak
                 strong: strong.max(weak),
                 weak,
                 sigma,
@@ -469,9 +459,9 @@ pub fn thresholds(diff: &[f32], p: &SilhouetteParams) -> Result<Thresholds, Digi
 
 /// Hysteresis (Canny 1986): the pixels above `t.strong`, and those above `t.weak` joined to
 /// one of them through 8-connected pixels above `t.weak`; with a local radius, every pixel
-/// kept, seeds included, must also be above half the largest difference within it. A depth-first flood from every seed, each pixel
-/// admitted once: costs one pass over the image plus the kept pixels' neighbours (and
-/// their windows). Written here rather than taken from `imageproc` (not a dependency; it
+/// kept, seeds included, must also be above half the largest difference within it. A
+/// depth-first flood from every seed, each pixel admitted once: costs one pass over the
+/// image plus the kept pixels' neighbours (and their windows). Written here rather than taken from `imageproc` (not a dependency; it
 /// would bring a dozen crates for twenty lines).
 fn hysteresis(diff: &[f32], width: usize, t: &Thresholds) -> Vec<bool> {
     let n = diff.len();
@@ -626,7 +616,8 @@ pub fn median_background(frames: &[Grey]) -> Result<Grey, DigitizeError> {
 /// pixels away from it, above the weak threshold by chance, do not. With
 /// [`WeakThreshold::NoiseHalfLocal`] every pixel kept must also pass half the largest
 /// darkening near it, which puts a blurred edge at its half-contrast point rather than
-/// where its tail meets the noise, and not where the strong fraction happens to cut it. Then the opening and closing of `p`.
+/// where its tail meets the noise, and not where the strong fraction happens to cut it.
+/// Then the opening and closing of `p`.
 ///
 /// # Errors
 /// [`DigitizeError::Views`] when the sizes differ, [`DigitizeError::BadParameter`] for a
