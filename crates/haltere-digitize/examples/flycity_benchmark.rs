@@ -23,9 +23,9 @@
 //! `hysteresis-local` and `no-hysteresis` choose the weak threshold: the frames' own noise
 //! (`WeakThreshold::noise()`), that and half the local contrast
 //! (`WeakThreshold::noise_half_local()`), or none (`WeakThreshold::Off`); without any, the
-//! default of `SilhouetteParams`. The thresholds and the silhouettes' mean area per camera are
-//! printed. `planform-diagnostics` prints where the rendered membrane's area lies about its span
-//! axis, and `pitch-diagnostics` each frame's pitch error beside how edge-on the true wing
+//! default of `SilhouetteParams`. The thresholds and the silhouettes' mean area per camera
+//! are printed. `planform-diagnostics` prints where the rendered membrane's area lies about
+//! its span axis, and `pitch-diagnostics` each frame's pitch error beside how edge-on the true wing
 //! is in each view (diagnostics of the error, from the truth; nothing the digitizer uses).
 //!
 //! `FLYCITY_DIR` holds `calibration.csv` (DLTdv layout, metres, haltere pixels),
@@ -35,8 +35,9 @@
 //! with their reasons, the body-axis error of the per-frame voxel template estimate, of
 //! the same refined on the silhouettes and of the track the digitizer uses, how far the
 //! manual fit's own body axis moves from frame to frame and lies off its own line in time,
-//! the track's error measured between the two bodies' principal long axes, and the digitizer's frames per second (masks in memory; rendering, decoding and thresholding
-//! not counted) on the rayon pool (set `RAYON_NUM_THREADS=1` for the per-core figure).
+//! the track's error measured between the two bodies' principal long axes, and the
+//! digitizer's frames per second (masks in memory; rendering, decoding and thresholding not
+//! counted) on the rayon pool (set `RAYON_NUM_THREADS=1` for the per-core figure).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -614,6 +615,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // error as yaw and pitch, the true roll against the level frame the digitizer assumes
     // before its wing split, and the right hinge's world position (the stated hinge on the
     // level frame of the track) against the rendered fly's.
+    // The two body models draw their long axes differently: the template's x through its
+    // ellipsoids' centres with the abdomen ventral of it, flytracker's frame its own. A
+    // definition both share is the principal long axis of each body's volume (the largest
+    // second moment, uniform density): its tilt below each frame's x, and the track's error
+    // measured between the principal axes, what is left once the convention is the same.
+    let tmpl_axis = principal_axis_of_ellipsoids(&[model.head, model.thorax, model.abdomen]);
+    let mesh_axis = principal_axis_of_mesh(&fly.body);
+    let tilt = |a: &Vector3<f64>| a.z.atan2(a.x).to_degrees();
+    println!(
+        "principal long axis below each frame's x: template {:+.2} deg, mesh {:+.2} deg",
+        tilt(&tmpl_axis),
+        tilt(&mesh_axis)
+    );
+    let mut principal_err: Vec<f64> = Vec::new();
     let mut diag: Vec<[f64; 6]> = Vec::new();
     let j_true = flytracker_hinges(BODY_LENGTH_M)[0];
     for (t, row) in track.iter().zip(&rows) {
@@ -628,6 +643,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let b = nalgebra::Matrix3::from_columns(&[*a, right, a.cross(&right)]);
         let h = Vector3::from(p.hinge_body_m);
         let err = rt.inverse() * ((o + b * h) - (row.pose.origin_m + rt * j_true));
+        principal_err.push((b * tmpl_axis).angle(&(rt * mesh_axis)).to_degrees());
         diag.push([
             a_b.y.atan2(a_b.x).to_degrees(),
             (-a_b.z).atan2(a_b.x).to_degrees(),
@@ -689,36 +705,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         2 * half + 1,
         own_line.iter().sum::<f64>() / own_line.len().max(1) as f64
     );
-    // The two body models draw their long axes differently: the template's x through its
-    // ellipsoids' centres with the abdomen ventral of it, flytracker's frame its own. A
-    // definition both share is the principal long axis of each body's volume (the largest
-    // second moment, uniform density). Its tilt below each frame's x, and the track's error
-    // measured between the principal axes: what is left once the convention is the same.
-    let tmpl_axis = principal_axis_of_ellipsoids(&[model.head, model.thorax, model.abdomen]);
-    let mesh_axis = principal_axis_of_mesh(&fly.body);
-    let tilt = |a: &Vector3<f64>| a.z.atan2(a.x).to_degrees();
-    let mut principal_err: Vec<f64> = Vec::new();
-    for (t, row) in track.iter().zip(&rows) {
-        let Some((_, a)) = t else { continue };
-        let right = a.cross(&up).normalize();
-        let b = nalgebra::Matrix3::from_columns(&[*a, right, a.cross(&right)]);
-        let rt = row.pose.body.to_rotation_matrix();
-        principal_err.push((b * tmpl_axis).angle(&(rt * mesh_axis)).to_degrees());
-    }
-    principal_err.sort_by(f64::total_cmp);
-    println!(
-        "principal long axis below each frame's x: template {:+.2} deg, mesh {:+.2} deg; track \
-         error between the principal axes ({} frames): mean {:.2} deg, median {:.2}, max {:.2}",
-        tilt(&tmpl_axis),
-        tilt(&mesh_axis),
-        principal_err.len(),
-        principal_err.iter().sum::<f64>() / principal_err.len().max(1) as f64,
-        principal_err
-            .get(principal_err.len() / 2)
-            .copied()
-            .unwrap_or(f64::NAN),
-        principal_err.last().copied().unwrap_or(f64::NAN)
-    );
     for (what, mut e) in [
         ("per-frame voxel template estimate", voxel_err),
         ("per-frame, refined on the silhouettes", sil_err),
@@ -729,6 +715,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "digitizer's track (voxel, smoothed)"
             },
             track_err,
+        ),
+        (
+            "track, between the two bodies' principal long axes",
+            principal_err,
         ),
     ] {
         e.sort_by(f64::total_cmp);
