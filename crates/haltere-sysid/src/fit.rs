@@ -56,6 +56,26 @@ pub fn coherence_weight(g2: f64) -> f64 {
     (1.58 * (1.0 - (-g2).exp())).powi(2)
 }
 
+/// The square roots of the weights of the gain (dB) and phase (deg) errors at one of `nw`
+/// points of a transfer function with coherence `g2`: `sqrt(20 / n_w W_gamma W_g)` and
+/// `sqrt(20 / n_w W_gamma W_p)`, so that the squared weighted errors sum to `J_l`.
+pub fn point_weights(nw: usize, g2: f64) -> (f64, f64) {
+    let w = 20.0 / nw as f64 * coherence_weight(g2);
+    ((w * W_GAIN).sqrt(), (w * W_PHASE).sqrt())
+}
+
+/// The weighted gain and phase errors of a model response `t` against the measured `h` at
+/// one of `nw` points with coherence `g2` (the phase error is `arg(t / h)`, no unwrapping):
+/// the two residuals of the cost at that point.
+pub fn weighted_errors(t: Complex64, h: Complex64, nw: usize, g2: f64) -> [f64; 2] {
+    let (wg, wp) = point_weights(nw, g2);
+    let ratio = t / h;
+    [
+        wg * (20.0 / std::f64::consts::LN_10) * ratio.norm().ln(),
+        wp * (180.0 / std::f64::consts::PI) * ratio.arg(),
+    ]
+}
+
 /// Measured frequency response of one output to one input at the selected frequencies.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TfData {
@@ -350,7 +370,6 @@ fn evaluate(
     let deg = 180.0 / std::f64::consts::PI;
     let mut row = 0;
     for d in data {
-        let nw = d.freq_hz.len() as f64;
         let (o, i) = (d.output, d.input);
         for ((&f, &hm), &g2) in d.freq_hz.iter().zip(&d.h).zip(&d.coherence) {
             let sv = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
@@ -370,11 +389,8 @@ fn evaluate(
             if !(t.norm() > 0.0 && t.is_finite()) {
                 return None;
             }
-            let ratio = t / hm;
-            let wgt = 20.0 / nw * coherence_weight(g2);
-            let (wg, wp) = ((wgt * W_GAIN).sqrt(), (wgt * W_PHASE).sqrt());
-            r[row] = wg * db * ratio.norm().ln();
-            r[row + 1] = wp * deg * ratio.arg();
+            let (wg, wp) = point_weights(d.freq_hz.len(), g2);
+            [r[row], r[row + 1]] = weighted_errors(t, hm, d.freq_hz.len(), g2);
             for (j, sl) in slots.iter().enumerate() {
                 let mut dt = Complex64::new(0.0, 0.0);
                 for slot in sl {

@@ -174,33 +174,51 @@ pub struct IdentifySummary {
     pub verification: Option<VerificationSummary>,
 }
 
-/// Identifies a structured model from a record: frequency responses by the structure
-/// file's estimator (the local rational model by default, the composite of multi-window
-/// conditioned responses when the file sets `[windows]` or `[fit] points`; see
-/// `StructureFile::estimator`), a fit of the structure with the CIFER cost, Cramer-Rao bounds and
-/// insensitivities, optionally structure reduction and a time-domain verification.
+/// A record's frequency responses at the points a structure file fits: its `[data]`
+/// columns, `[band]`, `[windows]`, `[fit]` and `[responses]` applied to the record.
+#[derive(Debug)]
+pub struct Measured {
+    /// The structure file's decimation factor.
+    pub decimate: Option<usize>,
+    /// The record's columns read: time, the inputs, the outputs.
+    pub names: Vec<String>,
+    /// The structure.
+    pub structure: Structure,
+    /// The analysis settings.
+    pub settings: Settings,
+    /// The responses, by the structure file's estimator.
+    pub frf: Frf,
+    /// The points of every pair the structure connects that has usable coherence.
+    pub data: Vec<TfData>,
+    /// The pairs without usable coherence, and why.
+    pub skipped: Vec<haltere_sysid::SysidError>,
+}
+
+/// Reads a structure file and a record and estimates the record's responses as the file
+/// asks (the first half of [`identify_record`], shared with the record targets of
+/// `haltere calibrate`).
 ///
 /// # Errors
-/// Unreadable or malformed files, a structure without inputs or outputs, no coherent
-/// response, fit and verification failures.
-pub fn identify_record(args: &RecordRequest) -> Result<RecordIdentification> {
-    let text = std::fs::read_to_string(&args.structure)
-        .with_context(|| format!("reading {}", args.structure.display()))?;
-    let base = args.structure.parent().unwrap_or(Path::new("."));
+/// Unreadable or malformed files, a structure without inputs or outputs, estimator errors.
+pub fn measured(data_path: &Path, structure_path: &Path) -> Result<Measured> {
+    let text = std::fs::read_to_string(structure_path)
+        .with_context(|| format!("reading {}", structure_path.display()))?;
+    let base = structure_path.parent().unwrap_or(Path::new("."));
     let (file, structure) = StructureFile::parse(&text, base)
-        .with_context(|| format!("{}", args.structure.display()))?;
-    let mut names: Vec<&str> = vec![file.data.time.as_str()];
-    names.extend(structure.inputs.iter().map(String::as_str));
-    names.extend(structure.outputs.iter().map(String::as_str));
+        .with_context(|| format!("{}", structure_path.display()))?;
+    let mut names: Vec<String> = vec![file.data.time.clone()];
+    names.extend(structure.inputs.iter().cloned());
+    names.extend(structure.outputs.iter().cloned());
     let m = structure.inputs.len();
     if m == 0 || structure.outputs.is_empty() {
         bail!(
             "{}: the structure needs at least one input and one output (it has {m} inputs, {} outputs)",
-            args.structure.display(),
+            structure_path.display(),
             structure.outputs.len()
         );
     }
-    let record = read_record(&args.data, &names, m, file.data.decimate)?;
+    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let record = read_record(data_path, &refs, m, file.data.decimate)?;
     let fs = record.fs_hz;
     let record_s = record.inputs.first().map_or(0, Vec::len) as f64 / fs;
     let mut settings = Settings::for_record(record_s, file.band.min_hz, file.band.max_hz);
@@ -229,6 +247,38 @@ pub fn identify_record(args: &RecordRequest) -> Result<RecordIdentification> {
     settings.estimator = file.estimator(m)?;
     let frf = identify::responses(&record, &settings)?;
     let (data, skipped) = identify::points(&frf, &structure, &settings);
+    Ok(Measured {
+        decimate: file.data.decimate,
+        names,
+        structure,
+        settings,
+        frf,
+        data,
+        skipped,
+    })
+}
+
+/// Identifies a structured model from a record: frequency responses by the structure
+/// file's estimator (the local rational model by default, the composite of multi-window
+/// conditioned responses when the file sets `[windows]` or `[fit] points`; see
+/// `StructureFile::estimator`), a fit of the structure with the CIFER cost, Cramer-Rao bounds and
+/// insensitivities, optionally structure reduction and a time-domain verification.
+///
+/// # Errors
+/// Unreadable or malformed files, a structure without inputs or outputs, no coherent
+/// response, fit and verification failures.
+pub fn identify_record(args: &RecordRequest) -> Result<RecordIdentification> {
+    let Measured {
+        decimate,
+        names,
+        structure,
+        settings,
+        frf,
+        data,
+        skipped,
+    } = measured(&args.data, &args.structure)?;
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let m = structure.inputs.len();
     if data.is_empty() {
         bail!("no transfer function has usable coherence; nothing to fit");
     }
@@ -239,7 +289,7 @@ pub fn identify_record(args: &RecordRequest) -> Result<RecordIdentification> {
     };
     let verification = match &args.verify {
         Some(path) => {
-            let rec = read_record(path, &names, m, file.data.decimate)?;
+            let rec = read_record(path, &names, m, decimate)?;
             Some(
                 verify::verify(
                     &fit.model,

@@ -5,9 +5,9 @@
 //! mean pitch rate, filters it once per stroke through the vehicle file's band-pass, and
 //! holds the stroke-offset and stroke-plane increments it gives over the next stroke. Well
 //! below the stroke rate (the fits end at 25 Hz, a tenth of it) that loop is the static gain
-//! `K` of eq 6.3 times `L(s) = F(s) A(s)^2`: the band-pass `F` and two stroke-long boxcars
-//! `A(s) = (1 - e^{-sT}) / (sT)` (the stroke mean and the hold; together a delay of one
-//! stroke, `T = 1/f`). The test below fits the identification's own structure (Table 3.5's
+//! `K` of eq 6.3 times `L(s)` of [`crate::derivatives::flown_loop_shape`]: the discrete
+//! band-pass and two stroke-long boxcars (the stroke mean and the hold; together a delay of
+//! one stroke, `T = 1/f`). The test below fits the identification's own structure (Table 3.5's
 //! nine entries free, everything else at the static model) to the exact responses of the
 //! linearized airframe under that loop, `(sI - A + B K L(s))^-1 B`, at the identification's
 //! pairs and band, and compares what it finds with what the study identifies from the
@@ -21,12 +21,11 @@ mod tests {
     use haltere_flight::linearize::{StateSet, linearize};
     use haltere_flight::trim::{TrimRequest, trim};
     use haltere_flight::vehicle::HaltereSpec;
-    use haltere_lti::feedback::gain_matrix;
     use haltere_sysid::fit::{self, TfData};
     use nalgebra::DMatrix;
     use num_complex::Complex64;
 
-    use crate::derivatives::haltere_on;
+    use crate::derivatives::{flown_loop_shape, haltere_gains, haltere_on};
     use crate::pipeline::identify::{series_inputs, structure};
     use crate::studies::ch3::TABLE_3_5;
     use crate::studies::ch3::ident::{FIT_MAX_HZ, PAIRS};
@@ -49,14 +48,7 @@ mod tests {
             .expect("longitudinal model");
         let on = haltere_on(&v, &bare).expect("static haltere-on model");
         let h = &v.spec.haltere;
-        let k = gain_matrix(
-            &bare,
-            &[
-                ("phi_off", "q", h.pitch_rate_to_stroke_offset),
-                ("beta", "q", h.pitch_rate_to_stroke_plane),
-            ],
-        )
-        .expect("gains");
+        let k = haltere_gains(&v, &bare).expect("gains");
         let period = 1.0 / t.inputs.get(Input::F);
         let c = |x: f64| Complex64::from(x);
         let a = DMatrix::from_fn(4, 4, |i, j| c(bare.a[(i, j)]));
@@ -106,23 +98,14 @@ mod tests {
             .collect()
     }
 
-    /// The band-pass of the vehicle file's haltere (first-order sections, `order` of each).
-    fn band_pass(s: Complex64, h: &HaltereSpec) -> Complex64 {
-        let (wl, wh) = (
-            std::f64::consts::TAU * h.band_low_hz,
-            std::f64::consts::TAU * h.band_high_hz,
-        );
-        ((s / (s + wl)) * (wh / (s + wh))).powi(h.filter_order as i32)
-    }
-
     /// A check of the method first: fitted to the static loop's own responses, the
     /// structure returns the static model (the optimiser's tolerance, 1e-6 relative).
     /// Then, with the flown loop's timing, the pitch row comes out as the study identifies
     /// it from the simulated sweeps: Mq, M_phioff and M_beta within two of the
-    /// identification's Cramer-Rao bounds (measured 0.6-0.8), where the static model is more
+    /// identification's Cramer-Rao bounds (measured 0.4-0.7), where the static model is more
     /// than two away (measured 4.9-5.6); and X_phioff changes sign, as identified (our
     /// linearized -0.63, identified +2.4, the lagged loop's fit +3.0). Not asserted, as
-    /// the approximation does not carry it as well: Mu, whose lagged fit is 2.14 times the
+    /// the approximation does not carry it as well: Mu, whose lagged fit is 2.11 times the
     /// static model's against 1.73 identified (2.5 bounds).
     #[test]
     fn the_flown_loops_timing_explains_the_identified_pitch_row() {
@@ -132,10 +115,7 @@ mod tests {
                 "{name}: {fit} against {model}"
             );
         }
-        let lagged = fitted(|s, t, h| {
-            let boxcar = (1.0 - (-s * t).exp()) / (s * t);
-            band_pass(s, h) * boxcar * boxcar
-        });
+        let lagged = fitted(flown_loop_shape);
         let study = crate::studies::StudyFile::load("ch3-hover-longitudinal")
             .expect("embedded study")
             .run(&crate::published::Published::embedded().doc);

@@ -71,6 +71,10 @@
 //! fitted again: it is never silently returned as fitted. Targets that no setting of the
 //! keys meets together are reported as [`Conflict`]s: the pairs whose shares of the cost
 //! pull the keys in opposite directions at the optimum.
+//!
+//! Recorded flight is a target too: a `[[record]]` gives a CSV record and a structure file,
+//! and the vehicle's linearized frequency responses are fitted to the record's with the
+//! CIFER cost ([`record`]).
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use haltere_flight::Vehicle;
@@ -82,6 +86,9 @@ use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use serde::{Deserialize, Serialize};
 
 use crate::studies::convention::dissertation_convention;
+
+pub mod record;
+pub use record::{RecordFit, RecordResponse, RecordTarget};
 
 /// Correlations above this magnitude are reported as pairs the targets cannot separate
 /// well (the CIFER guideline of Tischler & Remple 2006, sec 11.6).
@@ -179,7 +186,15 @@ pub struct Spec {
     /// The free keys.
     pub free: Vec<Free>,
     /// The targets.
+    #[serde(default)]
     pub target: Vec<Target>,
+    /// Recorded flights to reproduce ([`record`]).
+    #[serde(default)]
+    pub record: Vec<RecordTarget>,
+    /// The folder that records' paths are relative to: the calibration file's, when it
+    /// was loaded from one ([`Spec::load`]), else the working folder.
+    #[serde(skip)]
+    pub base_dir: std::path::PathBuf,
 }
 
 fn yes() -> bool {
@@ -195,7 +210,10 @@ impl Spec {
     pub fn parse(text: &str, source: &str) -> Result<Self> {
         let s: Spec = toml::from_str(text).with_context(|| format!("calibration file {source}"))?;
         ensure!(!s.free.is_empty(), "{source}: no [[free]] key to fit");
-        ensure!(!s.target.is_empty(), "{source}: no [[target]] to fit to");
+        ensure!(
+            !s.target.is_empty() || !s.record.is_empty(),
+            "{source}: no [[target]] or [[record]] to fit to"
+        );
         for f in &s.free {
             if let (Some(lo), Some(hi)) = (f.lower, f.upper) {
                 ensure!(
@@ -212,19 +230,38 @@ impl Spec {
                 c.name
             );
         }
+        let conditions = || {
+            s.condition
+                .iter()
+                .map(|d| d.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
         for t in &s.target {
             if let Some(c) = &t.condition {
                 ensure!(
                     s.condition.iter().any(|d| d.name == *c),
                     "{source}: target {}: condition = {c:?} names no [[condition]] (have: {})",
                     t.name,
-                    s.condition
-                        .iter()
-                        .map(|d| d.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    conditions()
                 );
             }
+        }
+        for (i, r) in s.record.iter().enumerate() {
+            ensure!(
+                !r.name.is_empty() && !s.record[..i].iter().any(|d| d.name == r.name),
+                "{source}: [[record]] name = {:?} must be non-empty and unique",
+                r.name
+            );
+            if let Some(c) = &r.condition {
+                ensure!(
+                    s.condition.iter().any(|d| d.name == *c),
+                    "{source}: record {}: condition = {c:?} names no [[condition]] (have: {})",
+                    r.name,
+                    conditions()
+                );
+            }
+            record_set(r).with_context(|| format!("{source}: record {}", r.name))?;
         }
         for k in 0..=s.condition.len() {
             let p = s.point(k);
@@ -328,7 +365,20 @@ impl Spec {
     pub fn load(path: &std::path::Path) -> Result<Self> {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        Self::parse(&text, &path.display().to_string())
+        let mut s = Self::parse(&text, &path.display().to_string())?;
+        s.base_dir = path
+            .parent()
+            .unwrap_or(std::path::Path::new(""))
+            .to_path_buf();
+        Ok(s)
+    }
+
+    /// The index of the condition a record was flown at (0 for the file's own).
+    fn record_point_index(&self, r: &RecordTarget) -> usize {
+        r.condition
+            .as_ref()
+            .and_then(|c| self.condition.iter().position(|d| d.name == *c))
+            .map_or(0, |i| i + 1)
     }
 }
 
@@ -352,7 +402,15 @@ impl Target {
 }
 
 fn set_of(t: &Target) -> Result<StateSet> {
-    match t.set.as_deref().unwrap_or("longitudinal") {
+    set_named(t.set.as_deref())
+}
+
+fn record_set(r: &RecordTarget) -> Result<StateSet> {
+    set_named(r.set.as_deref())
+}
+
+fn set_named(set: Option<&str>) -> Result<StateSet> {
+    match set.unwrap_or("longitudinal") {
         "longitudinal" => Ok(StateSet::Longitudinal),
         "lateral" => Ok(StateSet::Lateral),
         other => bail!("set = {other:?}; expected \"longitudinal\" or \"lateral\""),
@@ -503,15 +561,57 @@ pub fn key_value(v: &Vehicle, key: &str) -> Result<f64> {
     }
 }
 
-/// What the model gives for every target, at given key values.
+/// What the model gives for every target and record, at given key values.
 struct Model<'a> {
     spec: &'a Spec,
     base: &'a Vehicle,
     keys: Vec<String>,
     settings: AverageSettings,
+    /// The records, their responses estimated.
+    records: Vec<record::Prepared>,
+    /// The condition of each record.
+    record_points: Vec<usize>,
+    /// The pooled standard deviation each record's weighted errors are divided by.
+    record_sd: Vec<std::cell::Cell<f64>>,
 }
 
-impl Model<'_> {
+/// The model's value of every target, and every record's misfit (its errors not yet
+/// divided by its standard deviation).
+#[derive(Debug, Clone)]
+struct Evaluated {
+    values: Vec<f64>,
+    records: Vec<record::Misfit>,
+}
+
+impl<'a> Model<'a> {
+    /// The model of `spec`'s targets and records for `keys` of `base`, each record's
+    /// responses estimated (its weight 1 until the fit sets it).
+    fn new(
+        spec: &'a Spec,
+        base: &'a Vehicle,
+        keys: Vec<String>,
+        settings: AverageSettings,
+    ) -> Result<Self> {
+        let records = spec
+            .record
+            .iter()
+            .map(|r| record::prepare(r, &spec.base_dir, record_set(r)?))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Model {
+            spec,
+            base,
+            keys,
+            settings,
+            record_points: spec
+                .record
+                .iter()
+                .map(|r| spec.record_point_index(r))
+                .collect(),
+            record_sd: vec![std::cell::Cell::new(1.0); records.len()],
+            records,
+        })
+    }
+
     fn vehicle(&self, x: &[f64]) -> Result<Vehicle> {
         let overrides: Vec<(&str, toml::Value)> = self
             .keys
@@ -522,15 +622,21 @@ impl Model<'_> {
         Ok(self.base.with_params(&overrides)?)
     }
 
-    fn eval(&self, x: &[f64]) -> Result<Vec<f64>> {
+    fn eval(&self, x: &[f64]) -> Result<Evaluated> {
         let v = self.vehicle(x)?;
         let avg = Averager::new(&v, self.settings)?;
-        let mut out = vec![f64::NAN; self.spec.target.len()];
+        let mut out = Evaluated {
+            values: vec![f64::NAN; self.spec.target.len()],
+            records: vec![record::Misfit::default(); self.records.len()],
+        };
         for k in 0..=self.spec.condition.len() {
             let targets: Vec<usize> = (0..self.spec.target.len())
                 .filter(|&i| self.spec.point_index(&self.spec.target[i]) == k)
                 .collect();
-            if targets.is_empty() {
+            let records: Vec<usize> = (0..self.records.len())
+                .filter(|&i| self.record_points[i] == k)
+                .collect();
+            if targets.is_empty() && records.is_empty() {
                 continue;
             }
             let point = self.spec.point(k);
@@ -544,20 +650,42 @@ impl Model<'_> {
             let mut models = Models::default();
             for i in targets {
                 let target = &self.spec.target[i];
-                out[i] = target_value(&v, &avg, &t, target, &mut models)
+                out.values[i] = target_value(&v, &avg, &t, target, &mut models)
                     .with_context(|| format!("{at}target {}", target.name))?;
+            }
+            let period_s = 1.0 / t.inputs.get(haltere_flight::kinematics::Input::F);
+            for i in records {
+                let r = &self.records[i];
+                let lin = bare_model(&avg, &t, r.set, &mut models)?;
+                out.records[i] = record::residuals(r, &v, &lin, period_s)
+                    .with_context(|| format!("{at}record {}", r.name))?;
             }
         }
         Ok(out)
     }
 
-    fn residuals(&self, x: &[f64]) -> Result<Vec<f64>> {
-        Ok(self
-            .eval(x)?
+    /// The targets' normalized residuals, then each record's weighted errors over its
+    /// standard deviation.
+    fn normalized(&self, e: &Evaluated) -> Vec<f64> {
+        let mut r: Vec<f64> = e
+            .values
             .iter()
             .zip(&self.spec.target)
             .map(|(m, t)| (m - t.value) / t.sigma_abs())
-            .collect())
+            .collect();
+        for (misfit, sd) in e.records.iter().zip(&self.record_sd) {
+            r.extend(misfit.errors.iter().map(|x| x / sd.get()));
+        }
+        r
+    }
+
+    fn residuals(&self, x: &[f64]) -> Result<Vec<f64>> {
+        Ok(self.normalized(&self.eval(x)?))
+    }
+
+    /// Half the sum of the squared residuals of an evaluation.
+    fn cost(&self, e: &Evaluated) -> f64 {
+        0.5 * self.normalized(e).iter().map(|r| r * r).sum::<f64>()
     }
 }
 
@@ -618,21 +746,7 @@ fn target_value(
     {
         return entry_of(ss, target);
     }
-    // The bare airframe of this set is linearized once, whichever loop asks first.
-    let lin = match models.bare.iter().find(|(s, _)| *s == set) {
-        Some((_, lin)) => lin.clone(),
-        None => {
-            let (lin, _) = linearize(avg, t, set)?;
-            let lin = match set {
-                StateSet::Lateral => {
-                    lin.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?
-                }
-                _ => lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?,
-            };
-            models.bare.push((set, lin.clone()));
-            lin
-        }
-    };
+    let lin = bare_model(avg, t, set, models)?;
     let lin = if target.haltere {
         crate::derivatives::haltere_on(v, &lin)?
     } else {
@@ -642,6 +756,21 @@ fn target_value(
     let value = entry_of(&ss, target);
     models.converted.push((set, target.haltere, ss));
     value
+}
+
+/// The bare airframe of `set` at `t`, in the simulator's convention: linearized once per
+/// operating point, whichever target or record asks first.
+fn bare_model(avg: &Averager, t: &Trim, set: StateSet, models: &mut Models) -> Result<StateSpace> {
+    if let Some((_, lin)) = models.bare.iter().find(|(s, _)| *s == set) {
+        return Ok(lin.clone());
+    }
+    let (lin, _) = linearize(avg, t, set)?;
+    let lin = match set {
+        StateSet::Lateral => lin.subsystem(&["v", "p", "phi", "r"], &["Phi_d", "beta_d"])?,
+        _ => lin.subsystem(&["u", "w", "q", "theta"], &["Phi", "beta", "phi_off"])?,
+    };
+    models.bare.push((set, lin.clone()));
+    Ok(lin)
 }
 
 fn entry_of(ss: &StateSpace, target: &Target) -> Result<f64> {
@@ -845,13 +974,19 @@ pub const CONFLICT_COSINE: f64 = -0.5;
 
 /// The opposed pairs among the targets, strongest first (at most `max`).
 fn conflicts(
-    names: &[&str],
+    groups: &[(String, std::ops::Range<usize>)],
     residuals: &[f64],
     jacobian: &DMatrix<f64>,
     max: usize,
 ) -> Vec<Conflict> {
-    let pulls: Vec<DVector<f64>> = (0..residuals.len())
-        .map(|i| jacobian.row(i).transpose() * residuals[i])
+    let names: Vec<&str> = groups.iter().map(|g| g.0.as_str()).collect();
+    let pulls: Vec<DVector<f64>> = groups
+        .iter()
+        .map(|(_, rows)| {
+            rows.clone()
+                .map(|i| jacobian.row(i).transpose() * residuals[i])
+                .fold(DVector::zeros(jacobian.ncols()), |a, b| a + b)
+        })
         .collect();
     let mut out = Vec::new();
     for i in 0..pulls.len() {
@@ -891,8 +1026,11 @@ pub struct Calibration {
     pub correlation: Vec<Vec<f64>>,
     /// Pairs of keys with |correlation| above [`HIGH_CORRELATION`].
     pub high_correlations: Vec<(String, String, f64)>,
-    /// Targets that pull against each other at the optimum, strongest first (at most 12).
+    /// Targets that pull against each other at the optimum, strongest first (at most 12);
+    /// a record's transfer functions count as one target each.
     pub conflicts: Vec<Conflict>,
+    /// The records after the fit.
+    pub records: Vec<RecordFit>,
     /// Rank of the column-scaled sensitivity matrix of all the keys at the optimum.
     pub rank: usize,
     /// Its condition number (largest over smallest singular value).
@@ -947,140 +1085,170 @@ pub fn calibrate_vehicle(
         maps.push(Map::new(lo, hi, x).with_context(|| format!("free key {}", f.key))?);
         bounds.push([lo, hi]);
     }
-    let model = Model {
-        spec,
-        base,
-        keys: keys.clone(),
-        settings,
-    };
-    let start_model = model.eval(&x0).context("the vehicle as it is")?;
+    let model = Model::new(spec, base, keys.clone(), settings)?;
+    let start = model.eval(&x0).context("the vehicle as it is")?;
+    for (sd, misfit) in model.record_sd.iter().zip(&start.records) {
+        sd.set(record::pooled_sd(&misfit.errors, keys.len()));
+    }
     let mut free: Vec<usize> = (0..keys.len()).collect();
     let mut identifiable = vec![true; keys.len()];
     // Keys the fit drove onto a bound, held there (their value in `x_base`).
     let mut pinned = vec![false; keys.len()];
     let mut x_base = x0.clone();
     let mut evaluations = 1;
+    let mut passes = 0;
+    // Fits until the records' weights settle (one fit without records).
     let (x, j_x) = loop {
-        let mut p = Problem {
-            model: &model,
-            maps: maps.clone(),
-            free: free.clone(),
-            x_fixed: x_base.clone(),
-            z: DVector::zeros(free.len()),
-            cache: None,
-            error: None,
-            evaluations: 0,
-            progress,
-            offset: evaluations,
-        };
-        let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x_base[i])));
-        levenberg_marquardt::LeastSquaresProblem::set_params(&mut p, &z0);
-        if p.cache.is_none() {
-            bail!(
-                "the model cannot be evaluated at the start: {}",
-                p.error.unwrap_or_default()
-            );
-        }
-        let (done, _report) = levenberg_marquardt::LevenbergMarquardt::new()
-            .with_patience(100)
-            .minimize(p);
-        evaluations += done.evaluations;
-        let x = done.x_of(&done.z);
-        // Sensitivities of every key (free or fixed) at the optimum, in the keys' units.
-        let all = Problem {
-            model: &model,
-            maps: maps.clone(),
-            free: (0..keys.len()).collect(),
-            x_fixed: x.clone(),
-            z: DVector::zeros(keys.len()),
-            cache: None,
-            error: None,
-            evaluations: 0,
-            progress,
-            offset: evaluations,
-        };
-        let z_all = DVector::from_iterator(keys.len(), (0..keys.len()).map(|i| maps[i].z(x[i])));
-        let mut all = all;
-        let (_, j_z) = all.evaluate(&z_all)?;
-        evaluations += all.evaluations;
-        let mut j_x = j_z.clone();
-        let mut newly_pinned = Vec::new();
-        for i in 0..keys.len() {
-            let s = maps[i].slope(z_all[i]);
-            if maps[i].saturated(z_all[i]) {
-                // The transform is flat here: the key sits on a bound, and dr/dz says nothing
-                // of dr/dx. One-sided difference in the key itself, into the range.
-                let col = inward_sensitivity(&model, &x, i, bounds[i])?;
-                evaluations += 1;
-                j_x.set_column(i, &col);
-                if free.contains(&i) {
-                    newly_pinned.push(i);
-                }
-            } else {
-                j_x.column_mut(i).scale_mut(1.0 / s);
-            }
-        }
-        ensure!(
-            j_x.iter().all(|v| v.is_finite()),
-            "the sensitivities at the optimum are not finite (a target's model value is NaN \
-             or infinite near {:?})",
-            x
-        );
-        if !newly_pinned.is_empty() {
-            // Held at the bound, the rest fitted again.
-            for &i in &newly_pinned {
-                pinned[i] = true;
-                x_base[i] = x[i];
-            }
-            free.retain(|i| !newly_pinned.contains(i));
-            if free.is_empty() {
-                break (x, j_x);
-            }
-            continue;
-        }
-        // Lost rank among the still-free keys: fix the key that dominates the weakest
-        // direction and fit again.
-        // Padded with zero rows to at least square, so that with fewer targets than keys
-        // the missing directions appear as zero singular values.
-        let sub = DMatrix::from_fn(j_x.nrows().max(free.len()), free.len(), |r, c| {
-            if r < j_x.nrows() {
-                j_x[(r, free[c])] * column_scale(x[free[c]], bounds[free[c]])
-            } else {
-                0.0
-            }
-        });
-        let svd = sub
-            .clone()
-            .try_svd(false, true, f64::EPSILON, SVD_ITERATIONS)
-            .ok_or_else(|| anyhow!("the sensitivity matrix's SVD did not converge"))?;
-        let smax = svd.singular_values.max();
-        let (kmin, smin) =
-            svd.singular_values
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, f64::INFINITY),
-                    |a, (k, s)| if *s < a.1 { (k, *s) } else { a },
+        let (x, mut j_x) = loop {
+            let mut p = Problem {
+                model: &model,
+                maps: maps.clone(),
+                free: free.clone(),
+                x_fixed: x_base.clone(),
+                z: DVector::zeros(free.len()),
+                cache: None,
+                error: None,
+                evaluations: 0,
+                progress,
+                offset: evaluations,
+            };
+            let z0 = DVector::from_iterator(free.len(), free.iter().map(|&i| maps[i].z(x_base[i])));
+            levenberg_marquardt::LeastSquaresProblem::set_params(&mut p, &z0);
+            if p.cache.is_none() {
+                bail!(
+                    "the model cannot be evaluated at the start: {}",
+                    p.error.unwrap_or_default()
                 );
-        if free.len() > 1 && (smin <= RANK_TOLERANCE * smax || !smin.is_finite())
-            || free.len() == 1 && smax == 0.0
-        {
-            let v_t = svd
-                .v_t
-                .as_ref()
-                .ok_or_else(|| anyhow!("no singular vectors"))?;
-            let weakest = (0..free.len())
-                .max_by(|a, b| v_t[(kmin, *a)].abs().total_cmp(&v_t[(kmin, *b)].abs()))
-                .unwrap_or(0);
-            identifiable[free[weakest]] = false;
-            x_base[free[weakest]] = x0[free[weakest]];
-            free.remove(weakest);
-            if free.is_empty() {
-                break (x_base.clone(), j_x);
             }
-            continue;
+            let (done, _report) = levenberg_marquardt::LevenbergMarquardt::new()
+                .with_patience(100)
+                .minimize(p);
+            evaluations += done.evaluations;
+            let x = done.x_of(&done.z);
+            // Sensitivities of every key (free or fixed) at the optimum, in the keys' units.
+            let all = Problem {
+                model: &model,
+                maps: maps.clone(),
+                free: (0..keys.len()).collect(),
+                x_fixed: x.clone(),
+                z: DVector::zeros(keys.len()),
+                cache: None,
+                error: None,
+                evaluations: 0,
+                progress,
+                offset: evaluations,
+            };
+            let z_all =
+                DVector::from_iterator(keys.len(), (0..keys.len()).map(|i| maps[i].z(x[i])));
+            let mut all = all;
+            let (_, j_z) = all.evaluate(&z_all)?;
+            evaluations += all.evaluations;
+            let mut j_x = j_z.clone();
+            let mut newly_pinned = Vec::new();
+            for i in 0..keys.len() {
+                let s = maps[i].slope(z_all[i]);
+                if maps[i].saturated(z_all[i]) {
+                    // The transform is flat here: the key sits on a bound, and dr/dz says nothing
+                    // of dr/dx. One-sided difference in the key itself, into the range.
+                    let col = inward_sensitivity(&model, &x, i, bounds[i])?;
+                    evaluations += 1;
+                    j_x.set_column(i, &col);
+                    if free.contains(&i) {
+                        newly_pinned.push(i);
+                    }
+                } else {
+                    j_x.column_mut(i).scale_mut(1.0 / s);
+                }
+            }
+            ensure!(
+                j_x.iter().all(|v| v.is_finite()),
+                "the sensitivities at the optimum are not finite (a target's model value is NaN \
+             or infinite near {:?})",
+                x
+            );
+            if !newly_pinned.is_empty() {
+                // Held at the bound, the rest fitted again.
+                for &i in &newly_pinned {
+                    pinned[i] = true;
+                    x_base[i] = x[i];
+                }
+                free.retain(|i| !newly_pinned.contains(i));
+                if free.is_empty() {
+                    break (x, j_x);
+                }
+                continue;
+            }
+            // Lost rank among the still-free keys: fix the key that dominates the weakest
+            // direction and fit again.
+            // Padded with zero rows to at least square, so that with fewer targets than keys
+            // the missing directions appear as zero singular values.
+            let sub = DMatrix::from_fn(j_x.nrows().max(free.len()), free.len(), |r, c| {
+                if r < j_x.nrows() {
+                    j_x[(r, free[c])] * column_scale(x[free[c]], bounds[free[c]])
+                } else {
+                    0.0
+                }
+            });
+            let svd = sub
+                .clone()
+                .try_svd(false, true, f64::EPSILON, SVD_ITERATIONS)
+                .ok_or_else(|| anyhow!("the sensitivity matrix's SVD did not converge"))?;
+            let smax = svd.singular_values.max();
+            let (kmin, smin) =
+                svd.singular_values
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, f64::INFINITY),
+                        |a, (k, s)| if *s < a.1 { (k, *s) } else { a },
+                    );
+            if free.len() > 1 && (smin <= RANK_TOLERANCE * smax || !smin.is_finite())
+                || free.len() == 1 && smax == 0.0
+            {
+                let v_t = svd
+                    .v_t
+                    .as_ref()
+                    .ok_or_else(|| anyhow!("no singular vectors"))?;
+                let weakest = (0..free.len())
+                    .max_by(|a, b| v_t[(kmin, *a)].abs().total_cmp(&v_t[(kmin, *b)].abs()))
+                    .unwrap_or(0);
+                identifiable[free[weakest]] = false;
+                x_base[free[weakest]] = x0[free[weakest]];
+                free.remove(weakest);
+                if free.is_empty() {
+                    break (x_base.clone(), j_x);
+                }
+                continue;
+            }
+            break (x, j_x);
+        };
+        passes += 1;
+        if model.records.is_empty() {
+            break (x, j_x);
         }
-        break (x, j_x);
+        let at = model.eval(&x)?;
+        evaluations += 1;
+        let p = (0..keys.len())
+            .filter(|&i| identifiable[i] && !pinned[i])
+            .count();
+        let mut settled = true;
+        let mut row = spec.target.len();
+        for (sd, misfit) in model.record_sd.iter().zip(&at.records) {
+            let errors = &misfit.errors;
+            let (old, new) = (sd.get(), record::pooled_sd(errors, p));
+            settled &= (new / old - 1.0).abs() < record::WEIGHT_SETTLED;
+            for r in row..row + errors.len() {
+                j_x.row_mut(r).scale_mut(old / new);
+            }
+            row += errors.len();
+            sd.set(new);
+        }
+        if spec.target.is_empty() || settled || passes == record::MAX_WEIGHT_PASSES {
+            break (x, j_x);
+        }
+        for &i in &free {
+            x_base[i] = x[i];
+        }
     };
     let n = keys.len();
     // Rank and condition of all keys' column-scaled sensitivities.
@@ -1122,12 +1290,12 @@ pub fn calibrate_vehicle(
             }
         }
     }
-    let final_model = model.eval(&x)?;
+    let end = model.eval(&x)?;
     evaluations += 1;
     let residuals: Vec<Residual> = spec
         .target
         .iter()
-        .zip(start_model.iter().zip(&final_model))
+        .zip(start.values.iter().zip(&end.values))
         .map(|(t, (s, m))| Residual {
             name: t.name.clone(),
             source: t.source.clone(),
@@ -1142,16 +1310,37 @@ pub fn calibrate_vehicle(
     let relative = DMatrix::from_fn(j_x.nrows(), idx.len(), |r, c| {
         j_x[(r, idx[c])] * column_scale(x[idx[c]], bounds[idx[c]])
     });
-    let names: Vec<&str> = spec.target.iter().map(|t| t.name.as_str()).collect();
-    let normalized: Vec<f64> = residuals.iter().map(|r| r.normalized).collect();
-    let conflicts = conflicts(&names, &normalized, &relative, 12);
-    let cost_of = |m: &[f64]| {
-        0.5 * m
-            .iter()
-            .zip(&spec.target)
-            .map(|(m, t)| ((m - t.value) / t.sigma_abs()).powi(2))
-            .sum::<f64>()
-    };
+    // Each target is one group of rows; each transfer function of a record another.
+    let mut groups: Vec<(String, std::ops::Range<usize>)> = spec
+        .target
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.name.clone(), i..i + 1))
+        .collect();
+    let mut row = spec.target.len();
+    for r in &model.records {
+        for (pair, rows) in r.pair_names().into_iter().zip(r.rows()) {
+            groups.push((
+                format!("{}: {pair}", r.name),
+                row + rows.start..row + rows.end,
+            ));
+        }
+        row += r.len();
+    }
+    let conflicts = conflicts(&groups, &model.normalized(&end), &relative, 12);
+    let records = model
+        .records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            RecordFit::new(
+                r,
+                &start.records[i],
+                &end.records[i],
+                model.record_sd[i].get(),
+            )
+        })
+        .collect();
     let parameters = (0..n)
         .map(|i| {
             let [lo, hi] = bounds[i];
@@ -1178,8 +1367,9 @@ pub fn calibrate_vehicle(
         vehicle: base.name().to_string(),
         parameters,
         residuals,
-        cost_start: cost_of(&start_model),
-        cost: cost_of(&final_model),
+        cost_start: model.cost(&start),
+        cost: model.cost(&end),
+        records,
         correlation,
         high_correlations,
         conflicts,
@@ -1215,7 +1405,8 @@ impl Calibration {
         let targets = self
             .residuals
             .iter()
-            .map(|r| r.name.as_str())
+            .map(|r| r.name.clone())
+            .chain(self.records.iter().map(|r| format!("record {}", r.name)))
             .collect::<Vec<_>>()
             .join(", ");
         let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
@@ -1404,17 +1595,13 @@ sigma_percent = 5.0
         let truth_vehicle = v
             .with_params(&truth.map(|(k, x)| (k, toml::Value::Float(x))))
             .expect("valid");
-        let model = Model {
-            spec: &spec,
-            base: &truth_vehicle,
-            keys: vec![],
-            settings: AverageSettings {
-                time_steps: 48,
-                blade_elements: 6,
-                ..Default::default()
-            },
+        let settings = AverageSettings {
+            time_steps: 48,
+            blade_elements: 6,
+            ..Default::default()
         };
-        let values = model.eval(&[]).expect("evaluates");
+        let model = Model::new(&spec, &truth_vehicle, vec![], settings).expect("model");
+        let values = model.eval(&[]).expect("evaluates").values;
         for (t, x) in spec.target.iter_mut().zip(values) {
             t.value = x;
         }
@@ -1497,14 +1684,11 @@ sigma_percent = 5.0
             ..Default::default()
         };
         let eval = |spec: &Spec| {
-            Model {
-                spec,
-                base: &truth_vehicle,
-                keys: vec![],
-                settings,
-            }
-            .eval(&[])
-            .expect("evaluates")
+            Model::new(spec, &truth_vehicle, vec![], settings)
+                .expect("model")
+                .eval(&[])
+                .expect("evaluates")
+                .values
         };
         let values = eval(&spec);
         for (t, x) in spec.target.iter_mut().zip(&values) {
@@ -1592,19 +1776,15 @@ sigma_percent = 1.0
             .expect("embedded")
             .with_params(&[("hinge.lateral_m", toml::Value::Float(0.0))])
             .expect("valid");
-        let model = Model {
-            spec: &spec,
-            base: &on_axis,
-            keys: vec![],
-            settings: AverageSettings {
-                time_steps: 48,
-                blade_elements: 6,
-                ..Default::default()
-            },
+        let settings = AverageSettings {
+            time_steps: 48,
+            blade_elements: 6,
+            ..Default::default()
         };
+        let model = Model::new(&spec, &on_axis, vec![], settings).expect("model");
         // Below the published roll control power: the fit wants the hinges closer to the axis
         // than the bound allows.
-        let at_zero = model.eval(&[]).expect("evaluates")[0];
+        let at_zero = model.eval(&[]).expect("evaluates").values[0];
         spec.target[0].value = 0.5 * at_zero;
         let c = calibrate(&spec, &|_| {}).expect("fits");
         let p = &c.parameters[0];
