@@ -151,3 +151,116 @@ fn calibrate_names_targets_that_pull_against_each_other() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A user's path from a record to a calibrated gain: `haltere simulate` flies a stroke-offset
+/// sweep with the pitch haltere loop and writes its per-stroke record, and `haltere
+/// calibrate` fits the pitch haltere gain of a vehicle that starts at twice the truth to
+/// that record with a `[[record]]` target. The gain comes back within the averaging's order
+/// (`|lambda| T`, under 0.2; the library's test of the same fit measures 3 %, CIFER cost 4),
+/// the record's table is printed with every response under CIFER's guideline, and the
+/// calibrated file's comment names the record.
+#[test]
+fn calibrate_fits_a_gain_to_a_simulated_record() {
+    let (dir, _) = spec_file("record", "");
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        "units = \"rad\"\n[[signal]]\nkind = \"chirp\"\nchannel = \"phi_off\"\n\
+         amplitude = 0.001\nstart_s = 1.0\nduration_s = 24.0\nf0_hz = 0.3\nf1_hz = 20.0\n\
+         sweep = \"log\"\n",
+    )
+    .expect("input file");
+    let (run, strokes) = (dir.join("run.csv"), dir.join("strokes.csv"));
+    let (ok, _, err) = haltere(&[
+        "simulate",
+        "--vehicle",
+        "drosophila-male",
+        "--input",
+        sweep.to_str().expect("utf-8"),
+        "--haltere-axes",
+        "pitch",
+        "--duration",
+        "26",
+        "--record-every",
+        "1000",
+        "-o",
+        run.to_str().expect("utf-8"),
+        "--strokes",
+        strokes.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    std::fs::write(
+        dir.join("pitch.toml"),
+        "[data]\ntime = \"t_s\"\ninputs = [\"cmd_phi_off_rad\"]\n\
+         outputs = [\"mean_q_radps\", \"mean_theta_rad\"]\n[band]\nmin_hz = 0.5\nmax_hz = 20.0\n\
+         [model]\nstates = [\"mean_q_radps\", \"mean_theta_rad\"]\ninputs = [\"cmd_phi_off_rad\"]\n\
+         A = [[-1.0, 0.0], [1.0, -1.0]]\nB = [[1.0], [0.0]]\n",
+    )
+    .expect("structure");
+    // The male with its pitch gain doubled, as the start.
+    let male = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../vehicles/drosophila-male.toml"),
+    )
+    .expect("the vehicle file");
+    let gain = "pitch_rate_to_stroke_offset = 0.0045";
+    assert!(male.contains(gain));
+    let start = dir.join("start.toml");
+    std::fs::write(
+        &start,
+        male.replace(gain, "pitch_rate_to_stroke_offset = 0.009"),
+    )
+    .expect("start vehicle");
+    let spec = dir.join("gain.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "vehicle = {:?}\ntime_steps = 128\n[[free]]\nkey = \"haltere.pitch_rate_to_stroke_offset\"\n\
+             lower = 0.0\nupper = 0.05\n[[record]]\nname = \"pitch sweep\"\ndata = \"strokes.csv\"\n\
+             structure = \"pitch.toml\"\nhaltere = true\n",
+            start.display().to_string()
+        ),
+    )
+    .expect("spec");
+    let out = dir.join("calibrated.toml");
+    let (ok, stdout, err) = haltere(&[
+        "calibrate",
+        spec.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{err}");
+    println!("{stdout}");
+    assert!(
+        stdout.contains("record pitch sweep: average CIFER cost"),
+        "{stdout}"
+    );
+    for pair in ["q/phi_off", "theta/phi_off"] {
+        let line = stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(pair))
+            .unwrap_or_else(|| panic!("no {pair} row in {stdout}"));
+        let j: f64 = line
+            .rsplit("->")
+            .next()
+            .and_then(|x| x.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no cost in {line:?}"));
+        assert!(j < 100.0, "{line}");
+    }
+    let written = std::fs::read_to_string(&out).expect("written");
+    let line = written
+        .lines()
+        .find(|l| l.trim_start().starts_with("pitch_rate_to_stroke_offset"))
+        .expect("the gain");
+    let k: f64 = line
+        .split('=')
+        .nth(1)
+        .and_then(|x| x.trim().parse().ok())
+        .expect("a number");
+    assert!((k - 0.0045).abs() < 0.2 * 0.0045, "{line}");
+    assert!(
+        written.contains("fitted to record pitch sweep"),
+        "{written}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

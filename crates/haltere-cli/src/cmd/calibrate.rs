@@ -1,5 +1,6 @@
 //! `haltere calibrate SPEC.toml [SPEC2.toml ...]`: fit numeric vehicle keys to published or
-//! measured numbers of the trimmed, linearized vehicle, and write the calibrated vehicle file.
+//! measured numbers of the trimmed, linearized vehicle and to recorded flights, and write
+//! the calibrated vehicle file.
 //! Several files are stages: each starts from the vehicle the one before it calibrated.
 
 use std::path::PathBuf;
@@ -13,7 +14,8 @@ use crate::output::outln;
 /// Arguments of `haltere calibrate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The calibration file: vehicle, [[free]] keys with bounds, [[target]] numbers. With
+    /// The calibration file: vehicle, [[free]] keys with bounds, [[target]] numbers and
+    /// [[record]] flights (a CSV record and a structure file, relative to it). With
     /// several files, each is a stage that starts from the vehicle the one before it
     /// calibrated; all must name the same vehicle.
     #[arg(required = true, num_args = 1..)]
@@ -71,12 +73,13 @@ pub fn run(args: &Args) -> Result<()> {
         let base = Vehicle::from_toml_str(&text, first)
             .with_context(|| format!("the vehicle entering stage {}", i + 1))?;
         eprintln!(
-            "stage {} ({}): calibrating {} keys of {} to {} targets",
+            "stage {} ({}): calibrating {} keys of {} to {} targets and {} records",
             i + 1,
             path.display(),
             spec.free.len(),
             spec.vehicle,
-            spec.target.len()
+            spec.target.len(),
+            spec.record.len()
         );
         // A line every few hundred evaluations (a large calibration makes thousands).
         let shown = std::cell::Cell::new(0);
@@ -194,15 +197,17 @@ fn table(o: &mut String, c: &Calibration) {
     for (a, b, r) in &c.high_correlations {
         outln!(o, "correlated: {a} and {b}, {r:+.3}");
     }
-    outln!(
-        o,
-        "{:<24} {:>13} {:>13} {:>13} {:>10}  source",
-        "target",
-        "value",
-        "start",
-        "calibrated",
-        "resid/sig"
-    );
+    if !c.residuals.is_empty() {
+        outln!(
+            o,
+            "{:<24} {:>13} {:>13} {:>13} {:>10}  source",
+            "target",
+            "value",
+            "start",
+            "calibrated",
+            "resid/sig"
+        );
+    }
     for r in &c.residuals {
         outln!(
             o,
@@ -215,6 +220,34 @@ fn table(o: &mut String, c: &Calibration) {
             r.source
         );
     }
+    for r in &c.records {
+        outln!(
+            o,
+            "record {}: average CIFER cost {:.1} -> {:.1} (guideline <= 100), residual sd {:.3}{}",
+            r.name,
+            r.average_cost_start,
+            r.average_cost,
+            r.residual_sd,
+            if r.source.is_empty() {
+                String::new()
+            } else {
+                format!("  {}", r.source)
+            }
+        );
+        for t in &r.responses {
+            outln!(
+                o,
+                "  {:<22} {:>4} points  J {:>10.2} -> {:>10.2}",
+                t.pair,
+                t.points,
+                t.cost_start,
+                t.cost
+            );
+        }
+        for s in &r.skipped {
+            outln!(o, "  not fitted: {s}");
+        }
+    }
     // The report's factor-of-2 band, for the targets before and after.
     let within = |m: fn(&haltere::calibrate::Residual) -> f64| {
         c.residuals
@@ -225,13 +258,15 @@ fn table(o: &mut String, c: &Calibration) {
             })
             .count()
     };
-    outln!(
-        o,
-        "targets within 2x (same sign): {} of {} at the start, {} calibrated",
-        within(|r| r.start_model),
-        c.residuals.len(),
-        within(|r| r.model)
-    );
+    if !c.residuals.is_empty() {
+        outln!(
+            o,
+            "targets within 2x (same sign): {} of {} at the start, {} calibrated",
+            within(|r| r.start_model),
+            c.residuals.len(),
+            within(|r| r.model)
+        );
+    }
     for k in &c.conflicts {
         outln!(
             o,

@@ -106,7 +106,7 @@ mod tests {
     /// than two away (measured 4.9-5.6); and X_phioff changes sign, as identified (our
     /// linearized -0.63, identified +2.4, the lagged loop's fit +3.0). Not asserted, as
     /// the approximation does not carry it as well: Mu, whose lagged fit is 2.11 times the
-    /// static model's against 1.73 identified (2.5 bounds).
+    /// static model's against 1.73 identified (2.3 bounds).
     #[test]
     fn the_flown_loops_timing_explains_the_identified_pitch_row() {
         for (name, fit, model) in fitted(|_, _, _| Complex64::from(1.0)) {
