@@ -31,3 +31,22 @@ pub fn record_csv(data: &[u8]) {
         }
     }
 }
+
+/// A calibration file: parses or is refused by field; a parsed one has free keys, something
+/// to fit, and every target a positive finite sigma.
+pub fn calibration_toml(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    if let Ok(spec) = crate::calibrate::Spec::parse(text, "fuzz") {
+        assert!(!spec.free.is_empty(), "a parsed file has a free key");
+        assert!(
+            !spec.target.is_empty() || !spec.record.is_empty(),
+            "a parsed file has something to fit"
+        );
+        for t in &spec.target {
+            let s = t.sigma_abs();
+            assert!(s.is_finite() && s > 0.0, "target {}: sigma {s}", t.name);
+        }
+    }
+}

@@ -13,6 +13,11 @@ fn study_toml_corpus_replays() {
 }
 
 #[test]
+fn calibration_toml_corpus_replays() {
+    replay("calibration_toml", fuzz_entry::calibration_toml);
+}
+
+#[test]
 fn record_csv_corpus_replays() {
     replay("record_csv", fuzz_entry::record_csv);
 }

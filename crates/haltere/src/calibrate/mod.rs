@@ -262,6 +262,17 @@ impl Spec {
                 );
             }
             record_set(r).with_context(|| format!("{source}: record {}", r.name))?;
+            ensure!(
+                matches!(r.haltere_loop.as_deref(), None | Some("flown" | "static")),
+                "{source}: record {}: haltere_loop = {:?}; expected \"flown\" or \"static\"",
+                r.name,
+                r.haltere_loop.as_deref().unwrap_or_default()
+            );
+            ensure!(
+                r.haltere || r.haltere_loop.is_none(),
+                "{source}: record {}: haltere_loop applies only with haltere = true",
+                r.name
+            );
         }
         for k in 0..=s.condition.len() {
             let p = s.point(k);
@@ -1805,6 +1816,56 @@ sigma_percent = 1.0
     fn refused(text: &str, expected: &str) {
         let e = Spec::parse(text, "t").expect_err(expected);
         assert!(format!("{e:#}").contains(expected), "{e:#}");
+    }
+
+    #[test]
+    fn records_are_checked_by_field() {
+        let record = |fields: &str| {
+            format!(
+                "{}\n[[record]]\nname = \"sweep\"\ndata = \"r.csv\"\nstructure = \"s.toml\"\n{fields}",
+                SPEC
+            )
+        };
+        assert!(Spec::parse(&record(""), "t").is_ok());
+        refused(
+            &record("set = \"sideways\""),
+            "record sweep: set = \"sideways\"",
+        );
+        refused(
+            &record("condition = \"nowhere\""),
+            "record sweep: condition = \"nowhere\"",
+        );
+        refused(
+            &record("haltere = true\nhaltere_loop = \"late\""),
+            "record sweep: haltere_loop = \"late\"",
+        );
+        refused(
+            &record("haltere_loop = \"static\""),
+            "haltere_loop applies only with haltere = true",
+        );
+        refused(
+            &format!(
+                "{}\n[[record]]\nname = \"sweep\"\ndata = \"b.csv\"\nstructure = \"s.toml\"\n",
+                record("")
+            ),
+            "[[record]] name = \"sweep\" must be non-empty and unique",
+        );
+        refused(&record("colour = 1"), "unknown field `colour`");
+        // A record alone is something to fit; nothing at all is not.
+        let alone = record("").replace(
+            "[[target]]\nname = \"Mq\"\nentry = [\"q\", \"q\"]\nvalue = -6.0\nsigma_percent = 5.0\n",
+            "",
+        );
+        assert!(Spec::parse(&alone, "t").is_ok(), "{alone}");
+        let nothing = SPEC.replace(
+            "[[target]]\nname = \"Mq\"\nentry = [\"q\", \"q\"]\nvalue = -6.0\nsigma_percent = 5.0\n",
+            "",
+        );
+        refused(&nothing, "no [[target]] or [[record]] to fit to");
+        // A record whose file is missing is refused when the fit reads it, naming it.
+        let e = calibrate(&Spec::parse(&alone, "t").expect("valid"), &|_| {})
+            .expect_err("no such record");
+        assert!(format!("{e:#}").contains("record sweep"), "{e:#}");
     }
 
     #[test]

@@ -188,21 +188,8 @@ impl Prepared {
 
 /// Reads a record target, relative to `base`, and estimates its responses.
 pub(super) fn prepare(r: &RecordTarget, base: &Path, set: StateSet) -> Result<Prepared> {
-    let flown = match r.haltere_loop.as_deref() {
-        None | Some("flown") => true,
-        Some("static") => false,
-        Some(other) => {
-            bail!(
-                "record {}: haltere_loop = {other:?}; expected \"flown\" or \"static\"",
-                r.name
-            )
-        }
-    };
-    ensure!(
-        r.haltere || r.haltere_loop.is_none(),
-        "record {}: haltere_loop applies only with haltere = true",
-        r.name
-    );
+    // The name is checked by `Spec::parse`.
+    let flown = r.haltere_loop.as_deref() != Some("static");
     let data = base.join(&r.data);
     let structure = base.join(&r.structure);
     let m = crate::pipeline::record::measured(&data, &structure)
