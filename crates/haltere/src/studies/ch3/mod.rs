@@ -160,6 +160,13 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
                 v.gravity(),
                 theirs.abs() / v.gravity()
             )),
+            "X_phioff" => c.because(
+                "the published entry is identified from a record of the flown haltere loop, \
+                 whose stroke of delay changes this entry's sign: our own identification from \
+                 the simulated sweeps is positive too, and a fit to the airframe under the \
+                 lagged loop reproduces the change (studies/ch3/loop_lag.rs); the static \
+                 model's entry is the airframe's surge from stroke offset",
+            ),
             "Mu" | "Mq" | "Xu" | "Zw" => c.because(
                 "quasi-steady stroke-averaged derivative against one identified from the \
                  within-stroke simulation; the published vehicle parameters are only partly stated",

@@ -63,8 +63,16 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
     let sec = "forward_longitudinal";
     let speed = num(doc, sec, "trim.u")?;
     let t = trim(&avg, &TrimRequest::for_vehicle(&v, speed))?;
-    let trim_why = "the dissertation trims its simulation with a stabilizing controller and its own \
-                    Calliphora kinematics; ours is the stroke-averaged model with the vehicle file's";
+    let trim_why = format!(
+        "our Calliphora trims at a stroke amplitude of {:.1} deg against its file's {:.1} deg: \
+         at the file's kinematics its wing carries more than the body's weight (wing and inertia \
+         are only partly stated), so the trim cuts the amplitude, the advance ratio rises, and \
+         the body pitches further forward to tilt the force into thrust (README, calibrating); \
+         the dissertation trims its simulation with a stabilizing controller and its own \
+         Calliphora kinematics",
+        t.inputs.get(Input::Phi).to_degrees(),
+        v.nominal_inputs().get(Input::Phi).to_degrees()
+    );
     r.compare(
         Comparison::new(
             "trim/phi_off_deg",
@@ -74,7 +82,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             num(doc, sec, "trim.phi_off_c_deg")?,
             identified_tol(),
         )
-        .because(trim_why),
+        .because(&trim_why),
     );
     r.compare(
         Comparison::new(
@@ -85,7 +93,7 @@ pub fn run(p: &Params, doc: &toml::Table, r: &mut StudyResult) -> Result<()> {
             num(doc, sec, "trim.theta_deg")?,
             identified_tol(),
         )
-        .because(trim_why),
+        .because(&trim_why),
     );
     for (name, value, unit) in t.rows() {
         r.number(&format!("trim/{name}_{unit}"), value);
