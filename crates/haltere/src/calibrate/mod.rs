@@ -1471,6 +1471,16 @@ impl Calibration {
 mod tests {
     use super::*;
 
+    /// The coarse averaging of the test calibration files (`time_steps = 48`,
+    /// `blade_elements = 6`), for models made beside them.
+    pub(super) fn coarse() -> AverageSettings {
+        AverageSettings {
+            time_steps: 48,
+            blade_elements: 6,
+            ..Default::default()
+        }
+    }
+
     #[test]
     fn maps_keep_values_inside_their_bounds_and_invert() {
         for m in [
@@ -1606,11 +1616,7 @@ sigma_percent = 5.0
         let truth_vehicle = v
             .with_params(&truth.map(|(k, x)| (k, toml::Value::Float(x))))
             .expect("valid");
-        let settings = AverageSettings {
-            time_steps: 48,
-            blade_elements: 6,
-            ..Default::default()
-        };
+        let settings = coarse();
         let model = Model::new(&spec, &truth_vehicle, vec![], settings).expect("model");
         let values = model.eval(&[]).expect("evaluates").values;
         for (t, x) in spec.target.iter_mut().zip(values) {
@@ -1689,11 +1695,7 @@ sigma_percent = 5.0
             .expect("embedded")
             .with_params(&truth.map(|(k, x)| (k, toml::Value::Float(x))))
             .expect("valid");
-        let settings = AverageSettings {
-            time_steps: 48,
-            blade_elements: 6,
-            ..Default::default()
-        };
+        let settings = coarse();
         let eval = |spec: &Spec| {
             Model::new(spec, &truth_vehicle, vec![], settings)
                 .expect("model")
@@ -1787,11 +1789,7 @@ sigma_percent = 1.0
             .expect("embedded")
             .with_params(&[("hinge.lateral_m", toml::Value::Float(0.0))])
             .expect("valid");
-        let settings = AverageSettings {
-            time_steps: 48,
-            blade_elements: 6,
-            ..Default::default()
-        };
+        let settings = coarse();
         let model = Model::new(&spec, &on_axis, vec![], settings).expect("model");
         // Below the published roll control power: the fit wants the hinges closer to the axis
         // than the bound allows.

@@ -403,12 +403,13 @@ mod tests {
         assert_eq!(vehicle_channel("pitch_rate", &map), "q");
     }
 
-    use haltere_flight::average::{AverageSettings, Averager};
+    use haltere_flight::average::Averager;
     use haltere_flight::trim::{TrimRequest, trim};
     use haltere_lti::feedback::{close_loop, gain_matrix};
     use haltere_sysid::signal::{Sweep, SweepLaw};
     use haltere_sysid::sim::{Hold, simulate};
 
+    use crate::calibrate::tests::coarse;
     use crate::calibrate::{Models, Spec, bare_model, key_value};
 
     /// The structure file of the pitch records below: a phi_off command to the surge,
@@ -431,15 +432,6 @@ A = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, -1.0]]
 B = [[1.0], [1.0], [0.0]]
 "#;
 
-    /// The discretisation of the calibration files below.
-    fn settings() -> AverageSettings {
-        AverageSettings {
-            time_steps: 48,
-            blade_elements: 6,
-            ..Default::default()
-        }
-    }
-
     fn temp_dir(tag: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("haltere-record-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&d).expect("temp dir");
@@ -453,7 +445,7 @@ B = [[1.0], [1.0], [0.0]]
     /// fixed generator.
     fn linear_record(noise: f64) -> String {
         let v = haltere_flight::Vehicle::load("drosophila-male").expect("embedded");
-        let avg = Averager::new(&v, settings()).expect("averager");
+        let avg = Averager::new(&v, coarse()).expect("averager");
         let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0)).expect("trim");
         let lin =
             bare_model(&avg, &t, StateSet::Longitudinal, &mut Models::default()).expect("model");
@@ -652,7 +644,7 @@ sweep = "log"
     #[test]
     fn calibrates_from_a_record_of_the_within_stroke_simulator() {
         let v = haltere_flight::Vehicle::load("drosophila-male").expect("embedded");
-        let avg = Averager::new(&v, settings()).expect("averager");
+        let avg = Averager::new(&v, coarse()).expect("averager");
         let t = trim(&avg, &TrimRequest::for_vehicle(&v, 0.0)).expect("trim");
         let lin =
             bare_model(&avg, &t, StateSet::Longitudinal, &mut Models::default()).expect("model");
