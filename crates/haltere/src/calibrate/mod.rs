@@ -363,9 +363,12 @@ impl Spec {
     /// The index of the condition a target is taken at (0 when it names none, or an unknown
     /// one, which [`Spec::parse`] refuses).
     fn point_index(&self, t: &Target) -> usize {
-        t.condition
-            .as_ref()
-            .and_then(|c| self.condition.iter().position(|d| d.name == *c))
+        self.condition_index(t.condition.as_deref())
+    }
+
+    /// The index of the condition named `name` (0 for none, or an unknown one).
+    fn condition_index(&self, name: Option<&str>) -> usize {
+        name.and_then(|c| self.condition.iter().position(|d| d.name == c))
             .map_or(0, |i| i + 1)
     }
 
@@ -386,10 +389,7 @@ impl Spec {
 
     /// The index of the condition a record was flown at (0 for the file's own).
     fn record_point_index(&self, r: &RecordTarget) -> usize {
-        r.condition
-            .as_ref()
-            .and_then(|c| self.condition.iter().position(|d| d.name == *c))
-            .map_or(0, |i| i + 1)
+        self.condition_index(r.condition.as_deref())
     }
 }
 
