@@ -273,6 +273,7 @@ pub(super) fn residuals(
     for d in &p.data {
         let so = index(&p.outputs[d.output], &lin.states, "state")?;
         let ii = index(&p.inputs[d.input], &lin.inputs, "input")?;
+        let b_in = b.column(ii).into_owned();
         let nw = d.freq_hz.len();
         let mut cost = 0.0;
         for ((&f, &h), &g2) in d.freq_hz.iter().zip(&d.h).zip(&d.coherence) {
@@ -288,7 +289,7 @@ pub(super) fn residuals(
             }
             let x = m
                 .lu()
-                .solve(&b.column(ii).into_owned())
+                .solve(&b_in)
                 .ok_or_else(|| anyhow!("record {}: a pole of the model at {f} Hz", p.name))?;
             let t = x[so];
             if !(t.norm() > 0.0 && t.is_finite()) {
