@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::DigitizeError;
-use crate::angles::Side;
+use crate::angles::{Side, WingAngles};
 use crate::body_fit::{BodyFit, BodyFitParams, BodySilhouettes};
 use crate::camera::Camera;
 use crate::segment::body_estimate;
@@ -232,6 +232,48 @@ where
         .collect()
 }
 
+/// Whether a wing at angles `a`, hinged `hinge_lateral_m` from the body's plane of symmetry
+/// and `wing_length_m` long, has its tip further across that plane than the other wing's
+/// hinge. The tip's distance from the plane, to the wing's own side, is the hinge's plus the
+/// span's lateral component in the stroke-plane frame (whose y is the body's), `R
+/// cos(deviation) cos(stroke)` (see [`crate::angles::angles_from_axes`]).
+fn tip_past_other_hinge(a: &WingAngles, hinge_lateral_m: f64, wing_length_m: f64) -> bool {
+    let h = hinge_lateral_m.abs();
+    h + wing_length_m * a.deviation_rad.cos() * a.stroke_rad.cos() < -h
+}
+
+/// Drops the candidate poses of a frame's wings whose tip lies past the other wing's hinge
+/// (`hinge_lateral_m` from the plane of symmetry): the wing would pass through the body,
+/// which no fly does (wings meet at most at the plane of symmetry, in a dorsal clap). A
+/// wing whose candidates were all of that kind is an error naming the frame, not a pose
+/// (a plate started from a neighbour's pose where the frame's silhouettes hold little of
+/// the wing can settle on the other wing or the body). Wings without a refinement context
+/// (no morphology) are left as they are.
+fn through_body(f: &mut FrameFit, hinge_lateral_m: f64) -> Option<DigitizeError> {
+    for k in 0..2 {
+        let Some(ctx) = &f.context[k] else { continue };
+        let crosses = |a: &WingAngles| tip_past_other_hinge(a, hinge_lateral_m, ctx.wing_length_m);
+        let had = f.cands[k].len();
+        f.cands[k].retain(|c| !crosses(&c.0));
+        if had > 0 && f.cands[k].is_empty() {
+            return Some(DigitizeError::Frame {
+                frame: f.record.frame,
+                reason: format!(
+                    "{} wing: every plate fitted puts the wing tip past the other wing's hinge \
+                     (through the body)",
+                    Side::BOTH[k].name()
+                ),
+            });
+        }
+        if crosses(&f.record.wings[k]) {
+            if let Some(c) = f.cands[k].first() {
+                f.record.wings[k] = c.0;
+            }
+        }
+    }
+    None
+}
+
 /// Whether a wing's pose in a frame rests on continuity rather than on that frame's
 /// silhouettes alone: a second candidate plane scores within the continuity tolerance of
 /// the best (so the choice between them was continuity's), the continuity pass chose a
@@ -341,6 +383,13 @@ where
         }
         exchange_candidates(cams, chord.as_ref(), &mut fits);
         for f in &mut fits {
+            if let Some(e) =
+                f.1.as_mut()
+                    .and_then(|f| through_body(f, p.hinge_body_m[1]))
+            {
+                bad.push(e);
+                f.1 = None;
+            }
             if let Some(e) = f.1.as_ref().and_then(unfitted_wing) {
                 bad.push(e);
                 f.1 = None;
@@ -420,6 +469,37 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The tip crosses the other hinge where `h + R cos(dev) cos(stroke) = -h`: for the
+    /// Drosophila template (h = 0.25 mm, R = 2.12 mm) at stroke acos(-2 h / R) = 103.6 deg
+    /// with no deviation, and further back with deviation (cos(dev) shrinks the lateral
+    /// reach). A wing along the body (90 deg) or swept back to 100 deg is kept; the left
+    /// wing is judged alike (angles are mirrored per side).
+    #[test]
+    fn a_tip_past_the_other_hinge_is_through_the_body() {
+        let (h, r): (f64, f64) = (0.25e-3, 2.12e-3);
+        let at = |stroke_deg: f64, dev_deg: f64| WingAngles {
+            stroke_rad: stroke_deg.to_radians(),
+            deviation_rad: dev_deg.to_radians(),
+            pitch_rad: 0.3,
+        };
+        let edge = (-2.0 * h / r).acos().to_degrees();
+        assert!((edge - 103.64).abs() < 0.01, "{edge}");
+        for s in [0.0, 90.0, 100.0, edge - 0.01, -(edge - 0.01)] {
+            assert!(!tip_past_other_hinge(&at(s, 0.0), h, r), "{s}");
+        }
+        for s in [edge + 0.01, -(edge + 0.01), 163.0, 180.0] {
+            assert!(tip_past_other_hinge(&at(s, 0.0), h, r), "{s}");
+        }
+        // with 30 deg of deviation the lateral reach is R cos 30: the edge moves back
+        let edge30 = (-2.0 * h / (r * 30f64.to_radians().cos()))
+            .acos()
+            .to_degrees();
+        assert!(!tip_past_other_hinge(&at(edge30 - 0.01, 30.0), h, r));
+        assert!(tip_past_other_hinge(&at(edge30 + 0.01, 30.0), h, r));
+        // the hinge's sign (right or left in body axes) does not matter
+        assert!(tip_past_other_hinge(&at(163.0, 0.0), -h, r));
+    }
     use crate::angles::WingAngles;
 
     fn pitch(deg: f64) -> WingAngles {
