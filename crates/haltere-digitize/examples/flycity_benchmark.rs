@@ -615,11 +615,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // error as yaw and pitch, the true roll against the level frame the digitizer assumes
     // before its wing split, and the right hinge's world position (the stated hinge on the
     // level frame of the track) against the rendered fly's.
-    // The two body models draw their long axes differently: the template's x through its
-    // ellipsoids' centres with the abdomen ventral of it, flytracker's frame its own. A
-    // definition both share is the principal long axis of each body's volume (the largest
-    // second moment, uniform density): its tilt below each frame's x, and the track's error
-    // measured between the principal axes, what is left once the convention is the same.
+    // Both body frames have x on the tip line (the template's by `on_tip_line`, the mesh's
+    // within 0.07 deg of it as assembled; flytracker's body is built around that line). A
+    // second definition both could share is the principal long axis of each body's volume
+    // (the largest second moment, uniform density; the dissertation's voxel semi-major
+    // axis): its tilt below each frame's x, and the track's error measured between the
+    // principal axes.
     let tmpl_axis = principal_axis_of_ellipsoids(&[model.head, model.thorax, model.abdomen]);
     let mesh_axis = principal_axis_of_mesh(&fly.body);
     let tilt = |a: &Vector3<f64>| a.z.atan2(a.x).to_degrees();
@@ -627,6 +628,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "principal long axis below each frame's x: template {:+.2} deg, mesh {:+.2} deg",
         tilt(&tmpl_axis),
         tilt(&mesh_axis)
+    );
+    // the mesh's tip line: from its rearmost vertex to its foremost (the abdomen's and the
+    // head's tips; vertices repeated across triangles, or tied, averaged)
+    let tip_line = |m: &Mesh| {
+        let vs: Vec<&Vector3<f64>> = m.triangles.iter().flatten().collect();
+        let (lo, hi) = vs
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v.x), h.max(v.x)));
+        let band = 1e-9 * (hi - lo);
+        let mean = |keep: &dyn Fn(f64) -> bool| {
+            let sel: Vec<&&Vector3<f64>> = vs.iter().filter(|v| keep(v.x)).collect();
+            sel.iter().map(|v| **v).sum::<Vector3<f64>>() / sel.len().max(1) as f64
+        };
+        (mean(&|x| x >= hi - band) - mean(&|x| x <= lo + band)).normalize()
+    };
+    let (tt, th) = model.tip_points_m();
+    println!(
+        "tip line below each frame's x: template {:+.2} deg, mesh {:+.2} deg",
+        tilt(&(th - tt)),
+        tilt(&tip_line(&fly.body))
     );
     let mut principal_err: Vec<f64> = Vec::new();
     let mut diag: Vec<[f64; 6]> = Vec::new();
@@ -734,8 +755,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// The principal long axis (largest second moment) of uniform solid ellipsoids with axes along
-/// the body axes, overlaps counted twice (as the mesh parts below), pointing forward.
+/// The principal long axis (largest second moment) of uniform solid ellipsoids, overlaps counted twice (as the mesh parts below), pointing forward.
 fn principal_axis_of_ellipsoids(parts: &[Ellipsoid]) -> Vector3<f64> {
     // A solid ellipsoid of semi-axes a, b, c: volume 4/3 pi abc, second moments V a^2 / 5, ...
     let mut v = 0.0;
@@ -745,10 +765,13 @@ fn principal_axis_of_ellipsoids(parts: &[Ellipsoid]) -> Vector3<f64> {
         let [a, b, c] = e.semi_axes_m;
         let vol = 4.0 / 3.0 * std::f64::consts::PI * a * b * c;
         let centre = Vector3::from(e.centre_body_m);
+        let r = e.axes();
         v += vol;
         m1 += vol * centre;
         m2 += vol
-            * (nalgebra::Matrix3::from_diagonal(&Vector3::new(a * a, b * b, c * c)) / 5.0
+            * (r * nalgebra::Matrix3::from_diagonal(&Vector3::new(a * a, b * b, c * c))
+                * r.transpose()
+                / 5.0
                 + centre * centre.transpose());
     }
     long_axis(v, m1, m2)

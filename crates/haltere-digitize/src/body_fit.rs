@@ -394,7 +394,7 @@ fn world_ellipses(
     ells.iter()
         .map(|e| {
             let c = o + b * Vector3::from(e.centre_body_m);
-            let a = b * Matrix3::from_diagonal(&Vector3::from(e.semi_axes_m));
+            let a = b * e.axes() * Matrix3::from_diagonal(&Vector3::from(e.semi_axes_m));
             (c, a)
         })
         .collect()

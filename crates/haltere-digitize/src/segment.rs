@@ -247,13 +247,15 @@ fn scaled_points(ells: &[Ellipsoid], step: f64, scale: f64) -> Vec<Vector3<f64>>
     for e in ells {
         let c = Vector3::from(e.centre_body_m);
         let a = Vector3::from(e.semi_axes_m) * scale;
+        let axes = e.axes();
+        // a grid along the ellipsoid's own axes
         let n: [i32; 3] = std::array::from_fn(|k| (a[k] / step).ceil() as i32);
         for i in -n[0]..=n[0] {
             for j in -n[1]..=n[1] {
                 for k in -n[2]..=n[2] {
                     let d = Vector3::new(i as f64, j as f64, k as f64) * step;
                     if d.component_div(&a).norm_squared() <= 1.0 {
-                        pts.push(c + d);
+                        pts.push(c + axes * d);
                     }
                 }
             }
@@ -460,13 +462,8 @@ fn fit_body_template(
 /// Is body-axes point `q` inside one of the ellipsoids grown by `grow` (a factor) plus
 /// `pad_m`?
 fn in_body(ells: &[Ellipsoid], q: &Vector3<f64>, grow: f64, pad_m: f64) -> bool {
-    ells.iter().any(|e| {
-        let a = Vector3::from(e.semi_axes_m) * grow + Vector3::repeat(pad_m);
-        (q - Vector3::from(e.centre_body_m))
-            .component_div(&a)
-            .norm_squared()
-            <= 1.0
-    })
+    ells.iter()
+        .any(|e| e.local(q, grow, pad_m).norm_squared() <= 1.0)
 }
 
 /// Mean and covariance of points.

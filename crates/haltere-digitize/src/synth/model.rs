@@ -1,19 +1,45 @@
 //! The model insect: ellipsoid body parts, beta-planform wings, and their kinematics.
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::DigitizeError;
 use crate::angles::{Side, WingAngles, rot_y, wrap_half_turn};
 use crate::curve_fit::Program;
 
-/// An ellipsoid with axes along the body axes.
+/// An ellipsoid of a body template, its axes along the body axes turned by `pitch_rad`
+/// about the body's y axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ellipsoid {
     /// Centre in body axes (x forward along the long axis, y right, z down), m.
     pub centre_body_m: [f64; 3],
-    /// Semi-axes along body x, y, z, m.
+    /// Semi-axes along the ellipsoid's own x, y, z, m.
     pub semi_axes_m: [f64; 3],
+    /// The ellipsoid's own axes pitched up from the body axes by this angle (about body y,
+    /// as [`rot_y`]), rad; 0 for a part along the body's axes.
+    #[serde(default)]
+    pub pitch_rad: f64,
+}
+
+impl Ellipsoid {
+    /// The ellipsoid's own axes in body axes (columns x, y, z).
+    pub fn axes(&self) -> Matrix3<f64> {
+        rot_y(self.pitch_rad)
+    }
+
+    /// A body-axes point in the ellipsoid's own axes divided by its semi-axes grown by
+    /// `grow` (a factor) plus `pad_m`: inside where its norm is at most 1.
+    pub fn local(&self, q: &Vector3<f64>, grow: f64, pad_m: f64) -> Vector3<f64> {
+        let a = Vector3::from(self.semi_axes_m) * grow + Vector3::repeat(pad_m);
+        (self.axes().transpose() * (q - Vector3::from(self.centre_body_m))).component_div(&a)
+    }
+
+    /// The ends of the ellipsoid's own long (x) semi-axis, rear then front, in body axes, m.
+    fn x_ends(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let c = Vector3::from(self.centre_body_m);
+        let d = self.axes().column(0) * self.semi_axes_m[0];
+        (c - d, c + d)
+    }
 }
 
 /// A wing hinge's position as measured on the animal (from images of it, or a dissection),
@@ -154,6 +180,7 @@ impl ModelInsect {
         let [head, thorax, abdomen] = parts.map(|(c, a)| Ellipsoid {
             centre_body_m: m(c),
             semi_axes_m: m(a),
+            pitch_rad: 0.0,
         });
         Self {
             name: name.into(),
@@ -168,6 +195,41 @@ impl ModelInsect {
             wing_thickness_m: thickness * 1e-3,
             body_angle_rad: body_deg.to_radians(),
             stroke_plane_rad: beta_deg.to_radians(),
+        }
+        .on_tip_line()
+    }
+
+    /// This body in the frame of its tip line: x along the line from the tail tip to the
+    /// head tip (see [`ModelInsect::tip_points_m`]) and through the origin, the parts and
+    /// the hinge turned and moved with it; the shape is unchanged.
+    ///
+    /// That line is the body's long axis as a straight-centreline body model draws it: the
+    /// tracker whose manual fit the flycity poses are (Fontaine, Zabala, Dickinson and
+    /// Burdick 2009, J Exp Biol 212:1307) builds its body around a straight x axis that
+    /// ends in both tips (`flymodQ.m`, `flybodymod.m`), and head tip and abdomen tip are the
+    /// two landmarks manual digitizing marks on a fly. A template whose parts sit off that
+    /// line (an abdomen hanging below the thorax, as both embedded ones draw it) would
+    /// otherwise report an axis tilted from it by the parts' offsets: 1.2 deg for the
+    /// Drosophila template, 1.1 deg for the Calliphora one.
+    pub fn on_tip_line(&self) -> Self {
+        let (tail, head) = self.tip_points_m();
+        let d = head - tail;
+        // rot_y(delta) takes x onto the tail-to-head direction; its transpose takes it back
+        let delta = (-d.z).atan2(d.x);
+        let r = rot_y(-delta);
+        let t = Vector3::new(0.0, 0.0, -(r * tail).z);
+        let mv = |p: &[f64; 3]| -> [f64; 3] { (r * Vector3::from(*p) + t).into() };
+        let turn = |e: &Ellipsoid| Ellipsoid {
+            centre_body_m: mv(&e.centre_body_m),
+            semi_axes_m: e.semi_axes_m,
+            pitch_rad: e.pitch_rad - delta,
+        };
+        Self {
+            head: turn(&self.head),
+            thorax: turn(&self.thorax),
+            abdomen: turn(&self.abdomen),
+            hinge_body_m: mv(&self.hinge_body_m),
+            ..self.clone()
         }
     }
 
@@ -207,6 +269,7 @@ impl ModelInsect {
         let scale = |e: &Ellipsoid| Ellipsoid {
             centre_body_m: e.centre_body_m.map(|x| x * k),
             semi_axes_m: e.semi_axes_m.map(|x| x * k),
+            pitch_rad: e.pitch_rad,
         };
         Ok(Self {
             name: name.to_string(),
@@ -224,19 +287,29 @@ impl ModelInsect {
         })
     }
 
-    /// Where the body template ends along its long axis: the x of its tail tip and of its
-    /// head tip (the extreme points of its ellipsoids), m.
-    pub fn body_tips_m(&self) -> (f64, f64) {
-        let parts = [self.head, self.thorax, self.abdomen];
-        let tail = parts
+    /// The body template's tail tip and head tip in body axes: the rear end of the long
+    /// semi-axis that reaches furthest back and the front end of the one that reaches
+    /// furthest forward (the abdomen's and the head's), m.
+    pub fn tip_points_m(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let ends = [self.head, self.thorax, self.abdomen].map(|e| e.x_ends());
+        let tail = ends
             .iter()
-            .map(|e| e.centre_body_m[0] - e.semi_axes_m[0])
-            .fold(f64::INFINITY, f64::min);
-        let head = parts
+            .map(|e| e.0)
+            .min_by(|a, b| a.x.total_cmp(&b.x))
+            .unwrap_or_default();
+        let head = ends
             .iter()
-            .map(|e| e.centre_body_m[0] + e.semi_axes_m[0])
-            .fold(f64::NEG_INFINITY, f64::max);
+            .map(|e| e.1)
+            .max_by(|a, b| a.x.total_cmp(&b.x))
+            .unwrap_or_default();
         (tail, head)
+    }
+
+    /// Where the body template ends along its long axis: the x of its tail tip and of its
+    /// head tip ([`ModelInsect::tip_points_m`]), m.
+    pub fn body_tips_m(&self) -> (f64, f64) {
+        let (tail, head) = self.tip_points_m();
+        (tail.x, head.x)
     }
 
     /// Tail-to-head length of the body template, m.
@@ -495,6 +568,53 @@ impl Kinematics {
 mod tests {
     use super::*;
 
+    /// Putting a body on its tip line moves it rigidly: every point keeps its place relative
+    /// to every part (the same coordinates in each ellipsoid's own axes), distances between
+    /// the parts and to the hinge are kept, and a body already on its tip line is left
+    /// where it is.
+    #[test]
+    fn tip_line_frame_is_a_rigid_move_of_the_same_shape() {
+        // the Drosophila template as drawn (`drosophila`), before the move
+        let mm = |v: [f64; 3]| v.map(|x| x * 1e-3);
+        let part = |c, a| Ellipsoid {
+            centre_body_m: mm(c),
+            semi_axes_m: mm(a),
+            pitch_rad: 0.0,
+        };
+        let raw = ModelInsect {
+            head: part([0.95, 0.0, 0.0], [0.22, 0.32, 0.25]),
+            thorax: part([0.35, 0.0, 0.0], [0.45, 0.33, 0.36]),
+            abdomen: part([-0.55, 0.0, 0.05], [0.65, 0.33, 0.33]),
+            hinge_body_m: mm([0.45, 0.25, -0.22]),
+            ..ModelInsect::drosophila()
+        };
+        let m = raw.on_tip_line();
+        assert_eq!(m, ModelInsect::drosophila());
+        // the move, recovered from the head's centre and its axes' pitch
+        let delta = raw.head.pitch_rad - m.head.pitch_rad;
+        let r = rot_y(-delta);
+        let t = Vector3::from(m.head.centre_body_m) - r * Vector3::from(raw.head.centre_body_m);
+        for (a, b) in [
+            (raw.head, m.head),
+            (raw.thorax, m.thorax),
+            (raw.abdomen, m.abdomen),
+        ] {
+            assert!((a.pitch_rad - b.pitch_rad - delta).abs() < 1e-15);
+            for q in [[0.3, -0.1, 0.2], [-1.1, 0.2, 0.05], [0.0, 0.0, -0.3]] {
+                let q = Vector3::from(q) * 1e-3;
+                let (la, lb) = (a.local(&q, 1.0, 0.0), b.local(&(r * q + t), 1.0, 0.0));
+                assert!((la - lb).norm() < 1e-12, "{la:?} {lb:?}");
+            }
+        }
+        let hinge = r * Vector3::from(raw.hinge_body_m) + t;
+        assert!((hinge - Vector3::from(m.hinge_body_m)).norm() < 1e-18);
+        let again = m.on_tip_line();
+        for (a, b) in [(m.head, again.head), (m.abdomen, again.abdomen)] {
+            let d = Vector3::from(a.centre_body_m) - Vector3::from(b.centre_body_m);
+            assert!(d.norm() < 1e-18 && (a.pitch_rad - b.pitch_rad).abs() < 1e-15);
+        }
+    }
+
     /// A hinge half-way along the body, a tenth of a body length to the side and level
     /// with the axis lands at the mid-point of the template's tips; the mirror-image
     /// measurement (left instead of right, below instead of above) is refused, naming the
@@ -503,8 +623,14 @@ mod tests {
     fn hinge_from_measurement() {
         let m = ModelInsect::drosophila();
         let (tail, head) = m.body_tips_m();
-        // the Drosophila template: tail tip at -1.2 mm, head tip at 1.17 mm
-        assert!((tail + 1.2e-3).abs() < 1e-12 && (head - 1.17e-3).abs() < 1e-12);
+        // the Drosophila template's tips, the abdomen's rear at (-1.2, 0, 0.05) mm and the
+        // head's front at (1.17, 0, 0) mm as drawn, lie on the x axis of its tip-line frame,
+        // 2.37 mm apart along x and 0.05 mm in z as drawn (the line's length is the same in
+        // any frame)
+        let (tp, hp) = m.tip_points_m();
+        assert!(tp.y.abs() < 1e-15 && tp.z.abs() < 1e-15, "{tp:?}");
+        assert!(hp.y.abs() < 1e-15 && hp.z.abs() < 1e-15, "{hp:?}");
+        assert!((head - tail - 2.37e-3f64.hypot(0.05e-3)).abs() < 1e-15);
         let h = m
             .with_hinge(&HingeMeasure {
                 behind_head_tip: 0.5,
@@ -513,7 +639,7 @@ mod tests {
             })
             .expect("in range")
             .hinge_body_m;
-        let l = 2.37e-3;
+        let l = 2.37e-3f64.hypot(0.05e-3);
         for (got, want) in h.iter().zip([(tail + head) / 2.0, 0.1 * l, -0.2 * l]) {
             assert!((got - want).abs() < 1e-12, "{h:?}");
         }

@@ -48,10 +48,11 @@ pub(super) fn line_hits_ellipsoid(
     o: &Vector3<f64>,
     d: &Vector3<f64>,
 ) -> bool {
+    let to_local = (pose.body * e.axes()).transpose();
     let c = pose.origin_m + pose.body * Vector3::from(e.centre_body_m);
     let a = Vector3::from(e.semi_axes_m);
-    let ol = (pose.body.transpose() * (o - c)).component_div(&a);
-    let dl = (pose.body.transpose() * d).component_div(&a);
+    let ol = (to_local * (o - c)).component_div(&a);
+    let dl = (to_local * d).component_div(&a);
     let t = -ol.dot(&dl) / dl.norm_squared();
     (ol + dl * t).norm_squared() <= 1.0
 }
