@@ -236,9 +236,10 @@ fn template_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
 /// Points of a shell just outside the body (between 1.25 and 1.6 times each ellipsoid,
 /// outside every ellipsoid grown 1.25 times), every two voxels, in body axes.
 fn shell_points(ells: &[Ellipsoid], step: f64) -> Vec<Vector3<f64>> {
+    let inside = in_body(ells, 1.25, 0.0);
     scaled_points(ells, step, 1.6)
         .into_iter()
-        .filter(|q| !in_body(ells, q, 1.25, 0.0))
+        .filter(|q| !inside(q))
         .collect()
 }
 
@@ -459,11 +460,22 @@ fn fit_body_template(
     (g, b, template_fill(hull, grid, &tpl, &g, &b))
 }
 
-/// Is body-axes point `q` inside one of the ellipsoids grown by `grow` (a factor) plus
-/// `pad_m`?
-fn in_body(ells: &[Ellipsoid], q: &Vector3<f64>, grow: f64, pad_m: f64) -> bool {
-    ells.iter()
-        .any(|e| e.local(q, grow, pad_m).norm_squared() <= 1.0)
+/// Whether a body-axes point is inside one of the ellipsoids grown by `grow` (a factor)
+/// plus `pad_m`: the test, with each ellipsoid's map to its own unit sphere made once (it
+/// is asked of every voxel near the body).
+fn in_body(ells: &[Ellipsoid], grow: f64, pad_m: f64) -> impl Fn(&Vector3<f64>) -> bool {
+    let maps: Vec<(Vector3<f64>, Matrix3<f64>)> = ells
+        .iter()
+        .map(|e| {
+            let a = Vector3::from(e.semi_axes_m) * grow + Vector3::repeat(pad_m);
+            let to_unit = Matrix3::from_diagonal(&a.map(|x| 1.0 / x)) * e.axes().transpose();
+            (Vector3::from(e.centre_body_m), to_unit)
+        })
+        .collect();
+    move |q| {
+        maps.iter()
+            .any(|(c, m)| (m * (q - c)).norm_squared() <= 1.0)
+    }
 }
 
 /// Mean and covariance of points.
@@ -677,12 +689,12 @@ fn segment_impl(
         })
         .fold(0.0, f64::max);
     let bt = bframe.transpose();
+    let in_grown = in_body(&p.body_ellipsoids, 1.1, hull.voxel_m);
     let inside: Vec<bool> = all
         .iter()
         .map(|x| {
             let d = x - body_origin;
-            d.norm_squared() <= reach_m * reach_m
-                && in_body(&p.body_ellipsoids, &(bt * d), 1.1, hull.voxel_m)
+            d.norm_squared() <= reach_m * reach_m && in_grown(&(bt * d))
         })
         .collect();
     let body: Vec<Vector3<f64>> = all
