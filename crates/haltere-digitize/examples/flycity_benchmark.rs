@@ -616,7 +616,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // before its wing split, and the right hinge's world position (the stated hinge on the
     // level frame of the track) against the rendered fly's.
     // Both body frames have x on the tip line (the template's by `on_tip_line`, the mesh's
-    // within 0.07 deg of it as assembled; flytracker's body is built around that line). A
+    // as assembled, both printed below; flytracker's body is built around that line). A
     // second definition both could share is the principal long axis of each body's volume
     // (the largest second moment, uniform density; the dissertation's voxel semi-major
     // axis): its tilt below each frame's x, and the track's error measured between the
@@ -755,7 +755,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// The principal long axis (largest second moment) of uniform solid ellipsoids, overlaps counted twice (as the mesh parts below), pointing forward.
+/// The principal long axis (largest second moment) of uniform solid ellipsoids, overlaps
+/// counted twice (as the mesh parts below), pointing forward.
 fn principal_axis_of_ellipsoids(parts: &[Ellipsoid]) -> Vector3<f64> {
     // A solid ellipsoid of semi-axes a, b, c: volume 4/3 pi abc, second moments V a^2 / 5, ...
     let mut v = 0.0;

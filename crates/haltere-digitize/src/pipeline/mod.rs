@@ -500,7 +500,6 @@ mod tests {
         // the hinge's sign (right or left in body axes) does not matter
         assert!(tip_past_other_hinge(&at(163.0, 0.0), -h, r));
     }
-    use crate::angles::WingAngles;
 
     fn pitch(deg: f64) -> WingAngles {
         WingAngles {
